@@ -1,0 +1,105 @@
+"""The one controller interface and what every SEA controller shares.
+
+``Controller.step`` is the public method; each law fills the narrow hook ``_acceleration``,
+which turns the estimated state into a motor acceleration u (rad/s²). The base class turns
+u into torque through the disturbance observer: τ_m = J_m·u + τ̂_DOb.
+"""
+
+from __future__ import annotations
+
+import math
+from abc import ABC, abstractmethod
+from collections import deque
+from dataclasses import dataclass
+
+from sea_hil.control.estimators import BackwardDifference, DisturbanceObserver
+from sea_hil.signals import Command, Estimates, Observation
+
+NAN = math.nan
+
+
+@dataclass(frozen=True)
+class NominalPlant:
+    """The plant the controller is designed for (paper Table 1, nominal load)."""
+
+    motor_inertia_kg_m2: float  # J_m
+    link_inertia_kg_m2: float  # J_a with the nominal load
+    spring_nm_per_rad: float  # K_f
+    gravity_torque_nm: float  # G0: gravity torque at q = 90° with the nominal load
+
+    def gravity_nm(self, q_rad: float) -> float:
+        """Nominal gravity G(q) = G0·sin q, q measured from hanging down (N·m)."""
+        return self.gravity_torque_nm * math.sin(q_rad)
+
+
+@dataclass(frozen=True)
+class Timing:
+    """Sampling of the controller and the delay of the drive path."""
+
+    period_s: float = 0.001  # T_s, s
+    dob_bandwidth_rad_s: float = 500.0  # g_ob
+    velocity_cutoff_rad_s: float = 0.0  # 0: plain backward difference
+    actuation_delay_cycles: int = 1  # a command computed at k acts over [k+1, k+2)
+
+
+class Controller(ABC):
+    """A discrete-time SEA position controller running at ``timing.period_s``."""
+
+    name = "controller"
+
+    def __init__(self, plant: NominalPlant, timing: Timing) -> None:
+        self.plant = plant
+        self.timing = timing
+        self._dq = BackwardDifference(timing.period_s, timing.velocity_cutoff_rad_s)
+        self._dtheta = BackwardDifference(timing.period_s, timing.velocity_cutoff_rad_s)
+        self._dob = DisturbanceObserver(
+            plant.motor_inertia_kg_m2, timing.dob_bandwidth_rad_s, timing.period_s
+        )
+        self._torque_history: deque[float] = deque(
+            [0.0] * timing.actuation_delay_cycles, maxlen=timing.actuation_delay_cycles or None
+        )
+        self._last = Estimates(0.0, 0.0, 0.0, NAN, (NAN, NAN, NAN), (NAN, NAN, NAN, NAN), 0.0, 0.0)
+
+    def reset(self) -> None:
+        """Forget all history, as at power-up."""
+        self._dq.reset()
+        self._dtheta.reset()
+        self._dob.reset()
+        n = self.timing.actuation_delay_cycles
+        self._torque_history = deque([0.0] * n, maxlen=n or None)
+        self._reset_law()
+
+    def step(self, obs: Observation) -> Command:
+        """One control period: observation at sample k → motor torque command (N·m)."""
+        dq = self._dq.update(obs.q_rad)
+        dtheta = self._dtheta.update(obs.theta_rad)
+        # The speed sample covers [k−1, k]; the torque that acted then was sent
+        # actuation_delay_cycles before the last one.
+        if self._torque_history.maxlen:
+            acted = self._torque_history[0]
+            self._torque_history.append(obs.last_torque_nm)
+        else:
+            acted = obs.last_torque_nm
+        tau_dob = self._dob.update(acted, dtheta)
+        u, u1, u2 = self._acceleration(obs, dq, dtheta)
+        self._last = self._estimates(dq, dtheta, tau_dob, u1, u2)
+        return Command(self.plant.motor_inertia_kg_m2 * u + tau_dob)
+
+    def estimates(self) -> Estimates:
+        """Internal signals after the last ``step``, for logging."""
+        return self._last
+
+    @abstractmethod
+    def _acceleration(
+        self, obs: Observation, dq: float, dtheta: float
+    ) -> tuple[float, float, float]:
+        """Motor acceleration (u, u1, u2) in rad/s² for this sample."""
+
+    @abstractmethod
+    def _reset_law(self) -> None:
+        """Reset the law's own state."""
+
+    def _estimates(
+        self, dq: float, dtheta: float, tau_dob: float, u1: float, u2: float
+    ) -> Estimates:
+        return Estimates(dq, dtheta, tau_dob, NAN, (NAN, NAN, NAN), (NAN, NAN, NAN, NAN), u1, u2)

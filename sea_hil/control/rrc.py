@@ -1,0 +1,38 @@
+"""Resonance-ratio control with gravity compensation (eq. 2); the DOb is in the base class."""
+
+from __future__ import annotations
+
+from sea_hil.control.base import Controller, NominalPlant, Timing
+from sea_hil.control.design import RrcGains
+from sea_hil.signals import Observation
+
+
+class RrcController(Controller):
+    """u = K_p(θ_d − θ) − K_v·θ̇ + K_r(G − K_f(θ − q)), θ_d = q_d + G/K_f.
+
+    With a perfect DOb and nominal gravity the closed loop is q = ω⁴/(s+ω)⁴·q_d. A gravity
+    mismatch leaves the static error 5·(G_nominal − G_true)/K_f.
+    """
+
+    name = "rrc"
+
+    def __init__(self, plant: NominalPlant, timing: Timing) -> None:
+        super().__init__(plant, timing)
+        self.gains = RrcGains.from_plant(plant.link_inertia_kg_m2, plant.spring_nm_per_rad)
+
+    def _reset_law(self) -> None:
+        pass
+
+    def _acceleration(
+        self, obs: Observation, dq: float, dtheta: float
+    ) -> tuple[float, float, float]:
+        g = self.gains
+        k_f = self.plant.spring_nm_per_rad
+        grav = self.plant.gravity_nm(obs.q_rad)
+        theta_d = obs.q_d_rad + grav / k_f
+        u = (
+            g.K_p * (theta_d - obs.theta_rad)
+            - g.K_v * dtheta
+            + g.K_r * (grav - k_f * (obs.theta_rad - obs.q_rad))
+        )
+        return u, u, 0.0

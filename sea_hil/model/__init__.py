@@ -1,0 +1,1 @@
+"""SEA plant physics (no I/O, no clocks)."""
