@@ -61,7 +61,8 @@ class L1RrcController(Controller):
         )
         self._Az, self._Bz = design.zoh(A_c, B_c, T_s)
         self._Cz = C_c[0]
-        self._gc_gain = (self.gains.K_p / K_f + self.gains.K_r) if params.gravity_compensation else 0.0
+        gc = params.gravity_compensation
+        self._gc_gain = (self.gains.K_p / K_f + self.gains.K_r) if gc else 0.0
         self._inv_J_a = 1.0 / J_a
         self._x_hat = np.zeros(4)
         self._z = np.zeros(4)

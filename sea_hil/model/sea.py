@@ -126,12 +126,23 @@ class SeaModel:
         u = current_cmd_permille
         for _ in range(self.substeps):
             k1 = f(q, dq, th, dth, i, u)
-            k2 = f(q + 0.5 * h * k1[0], dq + 0.5 * h * k1[1], th + 0.5 * h * k1[2],
-                   dth + 0.5 * h * k1[3], i + 0.5 * h * k1[4], u)
-            k3 = f(q + 0.5 * h * k2[0], dq + 0.5 * h * k2[1], th + 0.5 * h * k2[2],
-                   dth + 0.5 * h * k2[3], i + 0.5 * h * k2[4], u)
-            k4 = f(q + h * k3[0], dq + h * k3[1], th + h * k3[2], dth + h * k3[3],
-                   i + h * k3[4], u)
+            k2 = f(
+                q + 0.5 * h * k1[0],
+                dq + 0.5 * h * k1[1],
+                th + 0.5 * h * k1[2],
+                dth + 0.5 * h * k1[3],
+                i + 0.5 * h * k1[4],
+                u,
+            )
+            k3 = f(
+                q + 0.5 * h * k2[0],
+                dq + 0.5 * h * k2[1],
+                th + 0.5 * h * k2[2],
+                dth + 0.5 * h * k2[3],
+                i + 0.5 * h * k2[4],
+                u,
+            )
+            k4 = f(q + h * k3[0], dq + h * k3[1], th + h * k3[2], dth + h * k3[3], i + h * k3[4], u)
             c = h / 6.0
             q += c * (k1[0] + 2 * k2[0] + 2 * k3[0] + k4[0])
             dq += c * (k1[1] + 2 * k2[1] + 2 * k3[1] + k4[1])

@@ -1,0 +1,93 @@
+"""Configuration → objects: the plant model, the controller, the guard, the reference."""
+
+from __future__ import annotations
+
+import math
+
+from sea_hil.config import Config
+from sea_hil.control.base import Controller, NominalPlant, Timing
+from sea_hil.control.l1rrc import L1Params, L1RrcController
+from sea_hil.control.rrc import RrcController
+from sea_hil.model.sea import SeaModel, SeaParams
+from sea_hil.safety.guard import Guard
+from sea_hil.safety.limiter import CurrentLimiter
+from sea_hil.safety.watchdog import Watchdog, WatchdogLimits
+
+
+def nominal_plant(cfg: Config) -> NominalPlant:
+    """The plant the controller assumes: Table 1 with the nominal load."""
+    p = cfg.plant
+    return NominalPlant(
+        motor_inertia_kg_m2=p.motor_inertia_kg_m2,
+        link_inertia_kg_m2=p.link_inertia_kg_m2,
+        spring_nm_per_rad=p.spring_stiffness_nm_per_rad,
+        gravity_torque_nm=p.gravity_torque_nm,
+    )
+
+
+def make_controller(cfg: Config) -> Controller:
+    c = cfg.controller
+    timing = Timing(
+        period_s=c.period_s,
+        dob_bandwidth_rad_s=c.dob_bandwidth_rad_s,
+        velocity_cutoff_rad_s=c.velocity_cutoff_rad_s,
+        actuation_delay_cycles=c.actuation_delay_cycles,
+    )
+    plant = nominal_plant(cfg)
+    if c.kind == "rrc":
+        return RrcController(plant, timing)
+    params = L1Params(c.l1.filter_T_s, c.l1.adaptive_gain, c.kind == "l1rrc-gc")
+    return L1RrcController(plant, timing, params)
+
+
+def sea_params(cfg: Config) -> SeaParams:
+    p = cfg.plant
+    w = p.wall
+    return SeaParams(
+        motor_inertia_kg_m2=p.motor_inertia_kg_m2,
+        nominal_link_inertia_kg_m2=p.link_inertia_kg_m2,
+        spring_nm_per_rad=p.spring_stiffness_nm_per_rad,
+        nominal_gravity_torque_nm=p.gravity_torque_nm,
+        nominal_load_kg=p.nominal_load_kg,
+        load_kg=p.load_kg,
+        torque_constant_nm_per_permille=p.torque_constant_nm_per_permille,
+        viscous_friction_nm_s_per_rad=p.viscous_friction_nm_s_per_rad,
+        coulomb_friction_nm=p.coulomb_friction_nm,
+        current_loop_bandwidth_rad_s=p.current_loop_bandwidth_rad_s,
+        wall_position_rad=None if w.position_deg is None else math.radians(w.position_deg),
+        wall_stiffness_nm_per_rad=w.stiffness_nm_per_rad,
+        wall_damping_nm_s_per_rad=w.damping_nm_s_per_rad,
+    )
+
+
+def make_model(cfg: Config) -> SeaModel:
+    """The true plant, at rest at its initial position (holding its own gravity)."""
+    model = SeaModel(sea_params(cfg), cfg.controller.period_s, cfg.plant.substeps)
+    model.reset(model.static_state(math.radians(cfg.plant.initial_position_deg)))
+    return model
+
+
+def make_guard(cfg: Config) -> Guard:
+    s = cfg.safety
+    limits = WatchdogLimits(
+        stale_feedback_cycles=s.stale_feedback_cycles,
+        overrun_streak_cycles=s.overrun_streak_cycles,
+        max_deflection_rad=math.radians(s.max_deflection_deg),
+        link_min_rad=math.radians(s.link_min_deg),
+        link_max_rad=math.radians(s.link_max_deg),
+        max_link_speed_rad_s=math.radians(s.max_link_speed_dps),
+    )
+    limiter = CurrentLimiter(
+        limit_permille=s.current_limit_permille,
+        slew_permille_per_s=s.slew_limit_permille_per_s,
+        period_s=cfg.controller.period_s,
+        continuous_permille=s.i2t_continuous_permille,
+        time_constant_s=s.i2t_time_constant_s,
+        derated_permille=s.i2t_derated_permille,
+    )
+    return Guard(
+        Watchdog(limits),
+        limiter,
+        cfg.plant.torque_constant_nm_per_permille,
+        cfg.controller.period_s,
+    )

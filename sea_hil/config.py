@@ -1,0 +1,324 @@
+"""Configuration: YAML → frozen dataclasses, strict and validated.
+
+A file may hold any subset of the top-level sections (``plant``, ``encoders``, ``controller``,
+``safety``, ``scenario``, ``can``); what it leaves out keeps the defaults, which are the
+paper's Table 1 and the bench defaults of DESIGN.md. Unknown keys, wrong types and
+out-of-range values raise :class:`~sea_hil.errors.ConfigError` naming the file and the key
+path, e.g. ``config/x.yaml: plant.motor_inertia_kg_m2: must be > 0, got -0.3``.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+import types
+import typing
+from collections.abc import Mapping
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any, Literal, Union, get_args, get_origin
+
+import yaml
+
+from sea_hil.errors import ConfigError
+
+ControllerKind = Literal["rrc", "l1rrc", "l1rrc-gc"]
+TrajectoryKind = Literal["step", "ramp", "sine", "file"]
+
+
+def _range(lo: float | None = None, hi: float | None = None, *, open_lo: bool = False) -> Any:
+    return {"lo": lo, "hi": hi, "open_lo": open_lo}
+
+
+def _f(default: Any, **limits: Any) -> Any:
+    return field(default=default, metadata=_range(**limits))
+
+
+POSITIVE = {"lo": 0.0, "open_lo": True}
+NONNEG = {"lo": 0.0}
+
+
+@dataclass(frozen=True)
+class WallConfig:
+    """A one-sided wall the link can hit (τ_dis = K_e(q − q0) in the paper)."""
+
+    position_deg: float | None = None  # q0; null: no wall
+    stiffness_nm_per_rad: float = _f(1000.0, **NONNEG)  # K_e
+    damping_nm_s_per_rad: float = _f(0.0, **NONNEG)
+
+
+@dataclass(frozen=True)
+class PlantConfig:
+    """The SEA (paper Table 1). ``load_kg`` is the true load; the controller assumes the nominal."""
+
+    motor_inertia_kg_m2: float = _f(0.294, **POSITIVE)  # J_m
+    link_inertia_kg_m2: float = _f(0.345, **POSITIVE)  # J_a with the nominal load
+    spring_stiffness_nm_per_rad: float = _f(125.478, **POSITIVE)  # K_f
+    gravity_torque_nm: float = _f(8.856, **NONNEG)  # G0 at q = 90° with the nominal load
+    nominal_load_kg: float = _f(1.5, **POSITIVE)  # m0
+    load_kg: float = _f(1.5, **POSITIVE)  # m, the true load
+    torque_constant_nm_per_permille: float = _f(0.094, **POSITIVE)  # K_t
+    viscous_friction_nm_s_per_rad: float = _f(4.082, **NONNEG)  # f_m
+    coulomb_friction_nm: float = _f(0.0, **NONNEG)
+    current_loop_bandwidth_rad_s: float = _f(6000.0, lo=100.0, hi=20000.0)
+    substeps: int = _f(10, lo=1, hi=1000)  # RK4 steps per control period
+    initial_position_deg: float = _f(0.0, lo=-360.0, hi=360.0)
+    wall: WallConfig = field(default_factory=WallConfig)
+
+
+@dataclass(frozen=True)
+class EncoderConfig:
+    """Position resolution of the drive (motor, θ) and of the link encoder (q)."""
+
+    motor_increments_per_rev: int = _f(131072, lo=16, hi=2**31 - 1)
+    link_increments_per_rev: int = _f(524288, lo=16, hi=2**31 - 1)
+
+
+@dataclass(frozen=True)
+class L1Config:
+    filter_T_s: float = _f(0.01, **POSITIVE)  # T of D(s) = 1/(s(Ts+1)³)
+    adaptive_gain: float = _f(10.0, **POSITIVE)  # K_a; stable iff K_a < 8/(9T)
+
+
+@dataclass(frozen=True)
+class ControllerConfig:
+    kind: ControllerKind = "l1rrc"
+    period_s: float = _f(0.001, lo=1e-4, hi=0.01)  # T_s
+    dob_bandwidth_rad_s: float = _f(500.0, **POSITIVE)  # g_ob
+    velocity_cutoff_rad_s: float = _f(0.0, **NONNEG)  # 0: plain backward difference
+    actuation_delay_cycles: int = _f(1, lo=0, hi=10)  # CST drives apply at the next SYNC
+    l1: L1Config = field(default_factory=L1Config)
+
+
+@dataclass(frozen=True)
+class SafetyConfig:
+    """Current limiter and watchdog limits (the limits of the run, not of the drive)."""
+
+    current_limit_permille: float = _f(2500.0, **POSITIVE)  # clamp, also sent as 0x6073
+    drive_rated_max_permille: float = _f(3000.0, **POSITIVE)  # the drive's own maximum
+    slew_limit_permille_per_s: float = _f(2.0e6, **POSITIVE)
+    i2t_continuous_permille: float = _f(1000.0, **POSITIVE)  # thermally sustainable current
+    i2t_time_constant_s: float = _f(30.0, **POSITIVE)  # motor winding thermal time constant
+    i2t_derated_permille: float = _f(1000.0, **POSITIVE)  # limit once the i²t budget is spent
+    stale_feedback_cycles: int = _f(3, lo=1, hi=1000)
+    overrun_streak_cycles: int = _f(20, lo=1, hi=100000)
+    max_deflection_deg: float = _f(30.0, **POSITIVE)  # |θ − q|
+    link_min_deg: float = -200.0
+    link_max_deg: float = 200.0
+    max_link_speed_dps: float = _f(1500.0, **POSITIVE)
+
+
+@dataclass(frozen=True)
+class ScenarioConfig:
+    trajectory: TrajectoryKind = "step"
+    target_deg: float = _f(90.0, lo=-180.0, hi=180.0)  # step/ramp end point, sine amplitude
+    start_deg: float = _f(0.0, lo=-180.0, hi=180.0)  # q_d before the step
+    step_time_s: float = _f(0.0, **NONNEG)
+    ramp_speed_dps: float = _f(90.0, **POSITIVE)
+    sine_frequency_hz: float = _f(0.5, **POSITIVE)
+    file: str | None = None  # CSV of t_s,q_d_deg for trajectory "file"
+    duration_s: float = _f(3.0, lo=0.01, hi=86400.0)
+
+
+@dataclass(frozen=True)
+class CanConfig:
+    """CANopen node ids and timing (DESIGN.md defaults)."""
+
+    drive_node: int = _f(1, lo=1, hi=127)
+    encoder_node: int = _f(2, lo=1, hi=127)
+    controller_node: int = _f(127, lo=1, hi=127)  # the controller's heartbeat id
+    heartbeat_period_ms: int = _f(100, lo=1, hi=65535)  # 0x1017 of every node
+    heartbeat_timeout_ms: int = _f(300, lo=1, hi=65535)  # 0x1016: consumer time
+    sdo_timeout_s: float = _f(0.5, **POSITIVE)
+    feedback_timeout_s: float = _f(1.0, **POSITIVE)  # lockstep: wait for TPDOs this long
+
+
+@dataclass(frozen=True)
+class Config:
+    plant: PlantConfig = field(default_factory=PlantConfig)
+    encoders: EncoderConfig = field(default_factory=EncoderConfig)
+    controller: ControllerConfig = field(default_factory=ControllerConfig)
+    safety: SafetyConfig = field(default_factory=SafetyConfig)
+    scenario: ScenarioConfig = field(default_factory=ScenarioConfig)
+    can: CanConfig = field(default_factory=CanConfig)
+
+
+# --------------------------------------------------------------------------- loading
+
+
+def load_config(path: str | Path | None) -> Config:
+    """Read ``path`` (None: the defaults) into a validated :class:`Config`.
+
+    Raises ConfigError for a missing or unreadable file, a YAML syntax error, or any invalid
+    key or value; the message names the file and the key path.
+    """
+    if path is None:
+        return validate(Config(), "<defaults>")
+    src = str(path)
+    try:
+        text = Path(path).read_text(encoding="utf-8")
+    except FileNotFoundError:
+        raise ConfigError(f"{src}: no such file") from None
+    except OSError as exc:
+        raise ConfigError(f"{src}: cannot read: {exc.strerror or exc}") from None
+    return parse_config(text, src)
+
+
+def parse_config(text: str, source: str = "<string>") -> Config:
+    """Parse YAML text into a validated Config; see :func:`load_config`."""
+    try:
+        data = yaml.safe_load(text)
+    except yaml.YAMLError as exc:
+        mark = getattr(exc, "problem_mark", None)
+        where = f":{mark.line + 1}:{mark.column + 1}" if mark is not None else ""
+        problem = getattr(exc, "problem", None) or str(exc).splitlines()[0]
+        raise ConfigError(f"{source}{where}: YAML syntax error: {problem}") from None
+    if data is None:
+        data = {}
+    cfg = _build(Config, data, source, "")
+    return validate(cfg, source)
+
+
+def override(cfg: Config, source: str, **paths: Any) -> Config:
+    """A copy with dotted keys replaced, e.g. ``override(c, "--load-kg", **{"plant.load_kg": 2})``.
+
+    Values are checked exactly as if they had been in a file named ``source``.
+    """
+    data = to_dict(cfg)
+    for dotted, value in paths.items():
+        node = data
+        *parents, leaf = dotted.split(".")
+        for p in parents:
+            node = node[p]
+        if leaf not in node:
+            raise ConfigError(f"{source}: {dotted}: unknown key")
+        node[leaf] = value
+    return validate(_build(Config, data, source, ""), source)
+
+
+def to_dict(cfg: Any) -> dict[str, Any]:
+    """Plain nested dict of a config dataclass (YAML-ready)."""
+    out: dict[str, Any] = dataclasses.asdict(cfg)
+    return out
+
+
+def to_yaml(cfg: Config) -> str:
+    """The resolved configuration as YAML text (what ``sea-hil config check`` prints)."""
+    return yaml.safe_dump(to_dict(cfg), sort_keys=False, default_flow_style=False)
+
+
+def _type_name(tp: Any) -> str:
+    if get_origin(tp) is Literal:
+        return " | ".join(repr(a) for a in get_args(tp))
+    if get_origin(tp) in (Union, types.UnionType):
+        return " or ".join("null" if a is type(None) else _type_name(a) for a in get_args(tp))
+    return {float: "number", int: "integer", bool: "boolean", str: "string"}.get(
+        tp, getattr(tp, "__name__", str(tp))
+    )
+
+
+def _build(cls: Any, data: Any, source: str, path: str) -> Any:
+    where = f"{source}: {path or '<top level>'}"
+    if not isinstance(data, Mapping):
+        raise ConfigError(f"{where}: expected a mapping, got {type(data).__name__}")
+    hints = typing.get_type_hints(cls)
+    fields = {f.name: f for f in dataclasses.fields(cls)}
+    for key in data:
+        if key not in fields:
+            known = ", ".join(fields)
+            raise ConfigError(
+                f"{source}: {path + '.' if path else ''}{key}: unknown key (known: {known})"
+            )
+    kwargs = {}
+    for name, value in data.items():
+        kwargs[name] = _value(hints[name], value, source, f"{path + '.' if path else ''}{name}")
+    return cls(**kwargs)
+
+
+def _value(tp: Any, value: Any, source: str, path: str) -> Any:
+    where = f"{source}: {path}"
+    origin = get_origin(tp)
+    if dataclasses.is_dataclass(tp):
+        return _build(tp, value, source, path)
+    if origin in (Union, types.UnionType):
+        args = get_args(tp)
+        if value is None and type(None) in args:
+            return None
+        for arg in args:
+            if arg is type(None):
+                continue
+            try:
+                return _value(arg, value, source, path)
+            except ConfigError:
+                pass
+        raise ConfigError(f"{where}: expected {_type_name(tp)}, got {value!r}")
+    if origin is Literal:
+        if value not in get_args(tp):
+            raise ConfigError(f"{where}: expected one of {_type_name(tp)}, got {value!r}")
+        return value
+    if tp is bool:
+        if not isinstance(value, bool):
+            raise ConfigError(f"{where}: expected true or false, got {value!r}")
+        return value
+    if tp is int:
+        if isinstance(value, bool) or not isinstance(value, int):
+            raise ConfigError(f"{where}: expected an integer, got {value!r}")
+        return value
+    if tp is float:
+        if isinstance(value, bool) or not isinstance(value, (int, float)):
+            raise ConfigError(f"{where}: expected a number, got {value!r}")
+        if not math.isfinite(value):
+            raise ConfigError(f"{where}: must be finite, got {value!r}")
+        return float(value)
+    if tp is str:
+        if not isinstance(value, str):
+            raise ConfigError(f"{where}: expected a string, got {value!r}")
+        return value
+    raise ConfigError(f"{where}: unsupported type {tp!r}")  # pragma: no cover
+
+
+def _check_ranges(obj: Any, source: str, path: str) -> None:
+    for f in dataclasses.fields(obj):
+        value = getattr(obj, f.name)
+        key = f"{path + '.' if path else ''}{f.name}"
+        if dataclasses.is_dataclass(value):
+            _check_ranges(value, source, key)
+            continue
+        lo, hi = f.metadata.get("lo"), f.metadata.get("hi")
+        if value is None or isinstance(value, (bool, str)):
+            continue
+        if lo is not None and (value <= lo if f.metadata.get("open_lo") else value < lo):
+            op = ">" if f.metadata.get("open_lo") else "≥"
+            raise ConfigError(f"{source}: {key}: must be {op} {lo:g}, got {value:g}")
+        if hi is not None and value > hi:
+            raise ConfigError(f"{source}: {key}: must be ≤ {hi:g}, got {value:g}")
+
+
+def validate(cfg: Config, source: str) -> Config:
+    """Check ranges and cross-field rules; returns ``cfg`` or raises ConfigError."""
+    _check_ranges(cfg, source, "")
+    s, c, sc = cfg.safety, cfg.controller, cfg.scenario
+    if s.current_limit_permille > s.drive_rated_max_permille:
+        raise ConfigError(
+            f"{source}: safety.current_limit_permille: {s.current_limit_permille:g} ‰ is above "
+            f"the drive's rating safety.drive_rated_max_permille = {s.drive_rated_max_permille:g} ‰"
+        )
+    if s.i2t_derated_permille > s.current_limit_permille:
+        raise ConfigError(
+            f"{source}: safety.i2t_derated_permille: must be ≤ "
+            f"safety.current_limit_permille ({s.current_limit_permille:g})"
+        )
+    if s.link_min_deg >= s.link_max_deg:
+        raise ConfigError(f"{source}: safety.link_min_deg: must be below safety.link_max_deg")
+    if c.kind != "rrc" and not c.l1.adaptive_gain < 8.0 / (9.0 * c.l1.filter_T_s):
+        raise ConfigError(
+            f"{source}: controller.l1.adaptive_gain: C(s) is unstable unless K_a < 8/(9T) = "
+            f"{8.0 / (9.0 * c.l1.filter_T_s):.4g} (T = {c.l1.filter_T_s:g} s)"
+        )
+    if c.l1.filter_T_s < c.period_s:
+        raise ConfigError(
+            f"{source}: controller.l1.filter_T_s: must be ≥ controller.period_s ({c.period_s:g} s)"
+        )
+    if sc.trajectory == "file" and not sc.file:
+        raise ConfigError(f"{source}: scenario.file: required when scenario.trajectory is 'file'")
+    return cfg

@@ -1,0 +1,22 @@
+"""Encoder quantisation: what an absolute encoder of a given resolution reports."""
+
+from __future__ import annotations
+
+import math
+
+TWO_PI = 2.0 * math.pi
+
+
+def to_increments(angle_rad: float, increments_per_rev: int) -> int:
+    """Position in increments (nearest count), as a CiA 402/406 device reports it."""
+    return round(angle_rad * increments_per_rev / TWO_PI)
+
+
+def to_rad(increments: int, increments_per_rev: int) -> float:
+    """Angle in rad of a position in increments."""
+    return increments * TWO_PI / increments_per_rev
+
+
+def quantise(angle_rad: float, increments_per_rev: int) -> float:
+    """The angle as seen through an encoder of this resolution."""
+    return to_rad(to_increments(angle_rad, increments_per_rev), increments_per_rev)

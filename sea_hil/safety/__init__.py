@@ -1,0 +1,16 @@
+"""Safety layer applied to every command before it reaches the drive (stdlib only)."""
+
+from sea_hil.safety.guard import Guard, Health, SafeCommand, SafetyStatus
+from sea_hil.safety.limiter import CurrentLimiter, LimitedCurrent
+from sea_hil.safety.watchdog import FaultReason, Watchdog
+
+__all__ = [
+    "CurrentLimiter",
+    "FaultReason",
+    "Guard",
+    "Health",
+    "LimitedCurrent",
+    "SafeCommand",
+    "SafetyStatus",
+    "Watchdog",
+]

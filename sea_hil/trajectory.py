@@ -1,0 +1,90 @@
+"""Link position references q_d(t): step, ramp, sine, or a CSV file (t_s, q_d_deg)."""
+
+from __future__ import annotations
+
+import bisect
+import csv
+import math
+from collections.abc import Callable
+from pathlib import Path
+
+from sea_hil.config import ScenarioConfig
+from sea_hil.errors import ConfigError
+
+Reference = Callable[[float], float]  # t in s since the start → q_d in rad
+
+
+def step(start_rad: float, target_rad: float, at_s: float) -> Reference:
+    return lambda t: target_rad if t >= at_s else start_rad
+
+
+def ramp(start_rad: float, target_rad: float, at_s: float, speed_rad_s: float) -> Reference:
+    span = target_rad - start_rad
+    duration = abs(span) / speed_rad_s
+
+    def q_d(t: float) -> float:
+        if t <= at_s:
+            return start_rad
+        if t >= at_s + duration:
+            return target_rad
+        return start_rad + math.copysign(speed_rad_s * (t - at_s), span)
+
+    return q_d
+
+
+def sine(center_rad: float, amplitude_rad: float, at_s: float, frequency_hz: float) -> Reference:
+    w = 2.0 * math.pi * frequency_hz
+    return lambda t: center_rad + (amplitude_rad * math.sin(w * (t - at_s)) if t >= at_s else 0.0)
+
+
+def from_csv(path: str | Path) -> Reference:
+    """Piecewise-linear reference from a CSV with columns t_s, q_d_deg (header optional).
+
+    Raises ConfigError if the file is missing, empty, non-numeric or not increasing in time.
+    """
+    src = str(path)
+    times: list[float] = []
+    values: list[float] = []
+    try:
+        with open(path, newline="", encoding="utf-8") as fh:
+            for lineno, row in enumerate(csv.reader(fh), start=1):
+                if not row or row[0].strip().startswith("#"):
+                    continue
+                try:
+                    t, q = float(row[0]), float(row[1])
+                except (ValueError, IndexError):
+                    if lineno == 1:
+                        continue  # header
+                    raise ConfigError(f"{src}:{lineno}: expected 't_s,q_d_deg'") from None
+                if times and t <= times[-1]:
+                    raise ConfigError(f"{src}:{lineno}: time must increase")
+                times.append(t)
+                values.append(math.radians(q))
+    except FileNotFoundError:
+        raise ConfigError(f"{src}: no such file") from None
+    if not times:
+        raise ConfigError(f"{src}: no samples")
+
+    def q_d(t: float) -> float:
+        i = bisect.bisect_right(times, t)
+        if i == 0:
+            return values[0]
+        if i == len(times):
+            return values[-1]
+        t0, t1 = times[i - 1], times[i]
+        return values[i - 1] + (values[i] - values[i - 1]) * (t - t0) / (t1 - t0)
+
+    return q_d
+
+
+def reference(sc: ScenarioConfig) -> Reference:
+    """The reference the scenario asks for."""
+    a, b = math.radians(sc.start_deg), math.radians(sc.target_deg)
+    if sc.trajectory == "step":
+        return step(a, b, sc.step_time_s)
+    if sc.trajectory == "ramp":
+        return ramp(a, b, sc.step_time_s, math.radians(sc.ramp_speed_dps))
+    if sc.trajectory == "sine":
+        return sine(a, b, sc.step_time_s, sc.sine_frequency_hz)
+    assert sc.file is not None  # validated by config
+    return from_csv(sc.file)
