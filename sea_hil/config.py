@@ -1,7 +1,7 @@
 """Configuration: YAML → frozen dataclasses, strict and validated.
 
 A file may hold any subset of the top-level sections (``plant``, ``encoders``, ``controller``,
-``safety``, ``scenario``, ``can``); what it leaves out keeps the defaults, which are the
+``safety``, ``scenario``, ``can``, ``bus``); what it leaves out keeps the defaults, which are the
 paper's Table 1 and the bench defaults of DESIGN.md. Unknown keys, wrong types and
 out-of-range values raise :class:`~sea_hil.errors.ConfigError` naming the file and the key
 path, e.g. ``config/x.yaml: plant.motor_inertia_kg_m2: must be > 0, got -0.3``.
@@ -13,7 +13,7 @@ import dataclasses
 import math
 import types
 import typing
-from collections.abc import Mapping
+from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any, Literal, Union, get_args, get_origin
@@ -134,6 +134,15 @@ class CanConfig:
 
 
 @dataclass(frozen=True)
+class BusConfig:
+    """The python-can bus (its own keyword names); ``--bus INTERFACE:CHANNEL`` overrides."""
+
+    interface: str = "virtual"
+    channel: str = "sea"
+    bitrate: int = _f(1_000_000, lo=10_000, hi=1_000_000)
+
+
+@dataclass(frozen=True)
 class Config:
     plant: PlantConfig = field(default_factory=PlantConfig)
     encoders: EncoderConfig = field(default_factory=EncoderConfig)
@@ -141,31 +150,57 @@ class Config:
     safety: SafetyConfig = field(default_factory=SafetyConfig)
     scenario: ScenarioConfig = field(default_factory=ScenarioConfig)
     can: CanConfig = field(default_factory=CanConfig)
+    bus: BusConfig = field(default_factory=BusConfig)
 
 
 # --------------------------------------------------------------------------- loading
 
 
-def load_config(path: str | Path | None) -> Config:
-    """Read ``path`` (None: the defaults) into a validated :class:`Config`.
+def load_config(path: str | Path | Sequence[str | Path] | None) -> Config:
+    """Read one file, or several merged in order (later keys win), into a validated Config.
 
-    Raises ConfigError for a missing or unreadable file, a YAML syntax error, or any invalid
-    key or value; the message names the file and the key path.
+    None (or an empty list) gives the defaults. Raises ConfigError for a missing or unreadable
+    file, a YAML syntax error, or any invalid key or value; the message names the file and
+    the key path.
     """
     if path is None:
-        return validate(Config(), "<defaults>")
-    src = str(path)
-    try:
-        text = Path(path).read_text(encoding="utf-8")
-    except FileNotFoundError:
-        raise ConfigError(f"{src}: no such file") from None
-    except OSError as exc:
-        raise ConfigError(f"{src}: cannot read: {exc.strerror or exc}") from None
-    return parse_config(text, src)
+        paths: list[str | Path] = []
+    elif isinstance(path, (str, Path)):
+        paths = [path]
+    else:
+        paths = list(path)
+    merged: dict[str, Any] = {}
+    for p in paths:
+        src = str(p)
+        try:
+            text = Path(p).read_text(encoding="utf-8")
+        except FileNotFoundError:
+            raise ConfigError(f"{src}: no such file") from None
+        except IsADirectoryError:
+            raise ConfigError(f"{src}: is a directory, not a YAML file") from None
+        except OSError as exc:
+            raise ConfigError(f"{src}: cannot read: {exc.strerror or exc}") from None
+        data = _parse_yaml(text, src)
+        validate(_build(Config, data, src, ""), src)  # each file is checked on its own
+        _merge(merged, data)
+    source = " + ".join(str(p) for p in paths) or "<defaults>"
+    return validate(_build(Config, merged, source, ""), source)
+
+
+def _merge(into: dict[str, Any], data: Mapping[str, Any]) -> None:
+    for key, value in data.items():
+        if isinstance(value, Mapping) and isinstance(into.get(key), dict):
+            _merge(into[key], value)
+        else:
+            into[key] = dict(value) if isinstance(value, Mapping) else value
 
 
 def parse_config(text: str, source: str = "<string>") -> Config:
     """Parse YAML text into a validated Config; see :func:`load_config`."""
+    return validate(_build(Config, _parse_yaml(text, source), source, ""), source)
+
+
+def _parse_yaml(text: str, source: str) -> Any:
     try:
         data = yaml.safe_load(text)
     except yaml.YAMLError as exc:
@@ -173,10 +208,7 @@ def parse_config(text: str, source: str = "<string>") -> Config:
         where = f":{mark.line + 1}:{mark.column + 1}" if mark is not None else ""
         problem = getattr(exc, "problem", None) or str(exc).splitlines()[0]
         raise ConfigError(f"{source}{where}: YAML syntax error: {problem}") from None
-    if data is None:
-        data = {}
-    cfg = _build(Config, data, source, "")
-    return validate(cfg, source)
+    return {} if data is None else data
 
 
 def override(cfg: Config, source: str, **paths: Any) -> Config:

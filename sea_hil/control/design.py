@@ -14,7 +14,6 @@ from dataclasses import dataclass
 
 import numpy as np
 import scipy.linalg
-import scipy.signal
 from numpy.typing import NDArray
 
 Array = NDArray[np.float64]
@@ -107,23 +106,27 @@ def lowpass_is_stable(filter_T_s: float, adaptive_gain: float) -> bool:
     return 0.0 < adaptive_gain < 8.0 / (9.0 * filter_T_s)
 
 
+def transfer_numerator(A: Array, b: Array, c: Array) -> Array:
+    """Numerator of c(sI − A)⁻¹b over det(sI − A), highest power first (length n+1).
+
+    Uses det(sI − A + b·c) = det(sI − A)·(1 + c(sI − A)⁻¹b), so the numerator is
+    poly(A − b·c) − poly(A); numpy only (scipy.signal costs most of a second to import).
+    """
+    return np.asarray(np.poly(A - b @ c) - np.poly(A), dtype=np.float64)
+
+
 def unmatched_numerators(A_m: Array, B_m: Array, B_um: Array) -> Array:
     """Rows N_j(s)/N_m of H_m⁻¹(s)·H_um(s) as polynomials (4 coefficients, s³ first).
 
     H_m and every H_um,j share the denominator det(sI − A_m), so H_m⁻¹H_um,j = N_j/N_m; N_m is
     a constant (ω²) for this plant, which makes C·H_m⁻¹·H_um proper although H_m⁻¹ is not.
     """
-    num_m, _ = scipy.signal.ss2tf(A_m, B_m, OUTPUT, np.zeros((1, 1)))
-    num_m = num_m[0]
+    num_m = transfer_numerator(A_m, B_m, OUTPUT)
     tiny = 1e-9 * float(np.max(np.abs(num_m)))
-    num_m = np.trim_zeros(np.where(np.abs(num_m) < tiny, 0.0, num_m), "f")
-    if num_m.size != 1:
+    if np.any(np.abs(num_m[:-1]) > tiny):
         raise ValueError("H_m has zeros; C·H_m⁻¹·H_um would need a different realisation")
-    rows = []
-    for j in range(B_um.shape[1]):
-        num_j, _ = scipy.signal.ss2tf(A_m, B_um[:, [j]], OUTPUT, np.zeros((1, 1)))
-        coeffs = num_j[0][-4:] / num_m[0]
-        rows.append(coeffs)
+    rows = [transfer_numerator(A_m, B_um[:, [j]], OUTPUT)[-4:] / num_m[-1]
+            for j in range(B_um.shape[1])]
     return np.array(rows)
 
 
