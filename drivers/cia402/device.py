@@ -1,0 +1,239 @@
+"""Emulated SEA drive: the CiA 402 device the controller talks to, without any physics.
+
+It takes θ, θ̇ and the measured current from a :class:`DrivePlant` and hands the limited
+torque command back. At each SYNC it first applies the RPDO latched since the previous SYNC
+(controlword → state machine, target torque), then samples the plant into TPDO1/TPDO2.
+
+- The state machine is evaluated when the controlword changes (RPDO at SYNC, or an SDO write
+  of 0x6040, applied at once). A rising edge of bit 7 resets a fault whose cause is gone.
+- Torque handed to the plant: 0x6071 clamped to ±0x6073 (1 ‰ torque = 1 ‰ current) in
+  OPERATION ENABLED with mode 10 and NMT operational; 0 otherwise (a quick stop in torque
+  mode is zero torque: no ramp is modelled).
+- A fault (``inject_fault``) goes through FAULT REACTION ACTIVE (torque 0) to FAULT at the
+  next SYNC or tick. Losing the controller's heartbeat (0x1016) sends EMCY 0x8130 and applies
+  0x6007 (bring-up sets 3 = quick stop).
+"""
+
+from __future__ import annotations
+
+import math
+from typing import Protocol
+
+from drivers.cia301.device_node import EmulatedNode
+from drivers.cia301.error_codes import ErrorCode
+from drivers.cia301.integers import saturate_i16, saturate_i32, wrap_i32
+from drivers.cia301.nmt import NmtState
+from drivers.cia301.object_store import Value
+from drivers.cia301.sdo_codec import AbortCode, SdoAborted
+from drivers.cia402.objects import (
+    DEFAULT_INCREMENTS_PER_REV,
+    DEFAULT_NODE_ID,
+    MODE_CST,
+    SUPPORTED_MODES,
+    AbortConnectionOption,
+    Obj,
+    load_od,
+)
+from drivers.cia402.state_machine import (
+    FAULT_RESET_BIT,
+    QUICK_STOP_ENDS_DISABLED,
+    STATE_STATUSWORD,
+    TRANSITIONS,
+    Command,
+    DriveState,
+    Statusword,
+    command_of,
+)
+
+
+class DrivePlant(Protocol):
+    """What the drive measures and actuates (provided by the runtime/emulator)."""
+
+    def motor_position_rad(self) -> float: ...  # θ, rad
+
+    def motor_velocity_rad_s(self) -> float: ...  # θ̇, rad/s
+
+    def current_permille(self) -> float: ...  # measured motor current, ‰ of rated
+
+    def set_target_torque_permille(self, permille: float) -> None: ...  # limited command
+
+
+class EmulatedDrive(EmulatedNode):
+    """The SEA drive as a CiA 402 device on the bus (frames in, frames out)."""
+
+    def __init__(
+        self,
+        plant: DrivePlant,
+        node_id: int = DEFAULT_NODE_ID,
+        *,
+        increments_per_rev: int = DEFAULT_INCREMENTS_PER_REV,
+    ) -> None:
+        self.plant = plant
+        self.increments_per_rev = increments_per_rev
+        self.state = DriveState.SWITCH_ON_DISABLED
+        self.applied_torque_permille = 0.0  # last value handed to the plant
+        self._inc_per_rad = increments_per_rev / (2.0 * math.pi)
+        self._last_controlword = 0
+        self._latched: tuple[int, int] | None = None  # (controlword, target torque) from RPDO
+        self._limited = False
+        self._fault_causes: set[int] = set()
+        self._injected: set[int] = set()
+        super().__init__(node_id, load_od(node_id))
+
+    # --- hooks: reset, NMT, SYNC ------------------------------------------------------------
+
+    def _on_reset(self) -> None:
+        self.store.set(Obj.POSITION_ENCODER_RESOLUTION, 1, self.increments_per_rev)
+        self.store.set(Obj.POSITION_ENCODER_RESOLUTION, 2, 1)
+        self.state = DriveState.SWITCH_ON_DISABLED  # power-on self test is instant (0, 1)
+        self._last_controlword = 0
+        self._latched = None
+        self._fault_causes.clear()
+        self._injected.clear()
+        self._publish()
+
+    def _on_nmt_change(self, old: NmtState, new: NmtState) -> None:
+        if new is not NmtState.OPERATIONAL:
+            self._latched = None
+        self._publish()
+
+    def _latch(self, slot: int, values: tuple[int, ...]) -> None:
+        controlword, torque = values
+        self._latched = (controlword, torque)
+
+    def _apply_sync(self, operational: bool) -> None:
+        self._advance()
+        if operational and self._latched is not None:
+            controlword, torque = self._latched
+            self._latched = None
+            self.store.set(Obj.TARGET_TORQUE, 0, torque)
+            self.store.set(Obj.CONTROLWORD, 0, controlword)
+            self._apply_controlword(controlword)
+        self._publish()
+
+    def _sample(self, slot: int) -> tuple[int, ...]:
+        plant = self.plant
+        if slot == 0:
+            current = saturate_i16(plant.current_permille())
+            position = wrap_i32(plant.motor_position_rad() * self._inc_per_rad)
+            self.store.set(Obj.CURRENT_ACTUAL, 0, current)
+            self.store.set(Obj.TORQUE_ACTUAL, 0, current)  # 1 ‰ torque = 1 ‰ current
+            self.store.set(Obj.POSITION_ACTUAL, 0, position)
+            return (self.store.get_int(Obj.STATUSWORD), current, position)
+        velocity = saturate_i32(plant.motor_velocity_rad_s() * self._inc_per_rad)
+        self.store.set(Obj.VELOCITY_ACTUAL, 0, velocity)
+        return (velocity,)
+
+    def _on_tick(self, t_ns: int) -> None:
+        if self._advance():
+            self._publish()
+
+    # --- hooks: faults ----------------------------------------------------------------------
+
+    def _on_fault(self, error_code: int) -> None:
+        self._injected.add(error_code)
+        self._enter_fault(error_code)
+
+    def _on_heartbeat_lost(self, node_ids: list[int]) -> None:
+        option = self.store.get_int(Obj.ABORT_CONNECTION_OPTION)
+        if option == AbortConnectionOption.FAULT:
+            self._enter_fault(ErrorCode.HEARTBEAT)
+        elif option == AbortConnectionOption.DISABLE_VOLTAGE:
+            self._command(Command.DISABLE_VOLTAGE)
+        elif option == AbortConnectionOption.QUICK_STOP:
+            self._command(Command.QUICK_STOP)
+        self._publish()
+
+    def _enter_fault(self, error_code: int) -> None:
+        self._fault_causes.add(error_code)
+        if self.state not in (DriveState.FAULT, DriveState.FAULT_REACTION_ACTIVE):
+            self.state = DriveState.FAULT_REACTION_ACTIVE  # transition 13
+        self._publish()
+
+    # --- SDO writes of profile objects ------------------------------------------------------
+
+    def _on_object_write(self, index: int, subindex: int, value: Value) -> None:
+        if not isinstance(value, int):
+            return
+        if index == Obj.MODES_OF_OPERATION:
+            if value not in SUPPORTED_MODES:
+                raise SdoAborted(AbortCode.INVALID_VALUE, index, subindex)
+            self.store.set(Obj.MODES_OF_OPERATION_DISPLAY, 0, value)
+        elif index == Obj.CONTROLWORD:
+            self._apply_controlword(value)
+        self._publish()
+
+    # --- state machine ----------------------------------------------------------------------
+
+    def _apply_controlword(self, controlword: int) -> None:
+        previous, self._last_controlword = self._last_controlword, controlword
+        if self.state is DriveState.FAULT:
+            if controlword & FAULT_RESET_BIT and not previous & FAULT_RESET_BIT:
+                self._fault_reset()
+            return
+        if controlword == previous or controlword & FAULT_RESET_BIT:
+            return
+        self._command(command_of(controlword))
+
+    def _command(self, command: Command) -> None:
+        step = TRANSITIONS.get((self.state, command))
+        if step is None:
+            return
+        new_state, transition = step
+        quick_stop_option = self.store.get_int(Obj.QUICK_STOP_OPTION)
+        if transition == 16 and quick_stop_option in QUICK_STOP_ENDS_DISABLED:
+            return
+        self.state = new_state
+
+    def _fault_reset(self) -> None:
+        for code in sorted(self._injected):
+            self._clear_error(code)
+        self._injected.clear()
+        self._fault_causes = {code for code in self._fault_causes if code in self.active_errors}
+        if not self._fault_causes:
+            self.state = DriveState.SWITCH_ON_DISABLED  # transition 15
+
+    def _advance(self) -> bool:
+        """Automatic transitions (14, end of quick stop); True if the state changed."""
+        if self.state is DriveState.FAULT_REACTION_ACTIVE:
+            self.state = DriveState.FAULT
+            return True
+        quick_stop_option = self.store.get_int(Obj.QUICK_STOP_OPTION)
+        if self.state is DriveState.QUICK_STOP_ACTIVE and (
+            quick_stop_option in QUICK_STOP_ENDS_DISABLED
+        ):
+            self.state = DriveState.SWITCH_ON_DISABLED
+            return True
+        return False
+
+    # --- outputs ----------------------------------------------------------------------------
+
+    def _torque_command(self) -> float:
+        enabled = (
+            self.powered
+            and self.state is DriveState.OPERATION_ENABLED
+            and self.nmt_state is NmtState.OPERATIONAL
+            and self.store.get_int(Obj.MODES_OF_OPERATION_DISPLAY) == MODE_CST
+        )
+        if not enabled:
+            self._limited = False
+            return 0.0
+        target = self.store.get_int(Obj.TARGET_TORQUE)
+        limit = self.store.get_int(Obj.MAX_CURRENT)
+        self._limited = abs(target) > limit
+        return float(max(-limit, min(limit, target)))
+
+    def _publish(self) -> None:
+        """Hand the torque to the plant and refresh the statusword object."""
+        torque = self._torque_command()
+        self.plant.set_target_torque_permille(torque)
+        self.applied_torque_permille = torque
+        word = STATE_STATUSWORD[self.state] | Statusword.REMOTE
+        if self._limited:
+            word |= Statusword.INTERNAL_LIMIT_ACTIVE
+        if torque or (
+            self.state is DriveState.OPERATION_ENABLED
+            and self.store.get_int(Obj.MODES_OF_OPERATION_DISPLAY) == MODE_CST
+        ):
+            word |= Statusword.DRIVE_FOLLOWS_COMMAND
+        self.store.set(Obj.STATUSWORD, 0, int(word))

@@ -1,0 +1,66 @@
+"""The SEA drive's object description: the shipped EDS and names for its objects."""
+
+from __future__ import annotations
+
+from enum import IntEnum
+from functools import cache
+from pathlib import Path
+
+from canopen.objectdictionary import ObjectDictionary, import_od
+
+EDS_PATH = Path(__file__).with_name("sea_drive.eds")
+PROFILE = 402  # low 16 bits of 0x1000
+DEFAULT_NODE_ID = 1
+DEFAULT_INCREMENTS_PER_REV = 1 << 17  # motor encoder, 0x608F:01 per 0x608F:02 revolutions
+MODE_CST = 10  # 0x6060/0x6061: cyclic synchronous torque
+SUPPORTED_MODES = (0, MODE_CST)  # 0 = no mode
+
+
+class Obj(IntEnum):
+    """Object indices of the drive (CiA 301 communication, CiA 402 profile)."""
+
+    DEVICE_TYPE = 0x1000
+    ERROR_REGISTER = 0x1001
+    ERROR_HISTORY = 0x1003
+    DEVICE_NAME = 0x1008
+    CONSUMER_HEARTBEAT = 0x1016
+    PRODUCER_HEARTBEAT = 0x1017
+    IDENTITY = 0x1018
+    RPDO1_COMM = 0x1400
+    RPDO1_MAP = 0x1600
+    TPDO1_COMM = 0x1800
+    TPDO2_COMM = 0x1801
+    TPDO1_MAP = 0x1A00
+    TPDO2_MAP = 0x1A01
+    ABORT_CONNECTION_OPTION = 0x6007
+    ERROR_CODE = 0x603F
+    CONTROLWORD = 0x6040
+    STATUSWORD = 0x6041
+    QUICK_STOP_OPTION = 0x605A
+    MODES_OF_OPERATION = 0x6060
+    MODES_OF_OPERATION_DISPLAY = 0x6061
+    POSITION_ACTUAL = 0x6064  # increments
+    VELOCITY_ACTUAL = 0x606C  # increments/s
+    TARGET_TORQUE = 0x6071  # ‰ of rated torque
+    MAX_CURRENT = 0x6073  # ‰ of rated current
+    RATED_CURRENT = 0x6075  # mA
+    RATED_TORQUE = 0x6076  # mN·m
+    TORQUE_ACTUAL = 0x6077  # ‰ of rated torque
+    CURRENT_ACTUAL = 0x6078  # ‰ of rated current
+    POSITION_ENCODER_RESOLUTION = 0x608F  # sub 1 increments, sub 2 motor revolutions
+    SUPPORTED_DRIVE_MODES = 0x6502
+
+
+class AbortConnectionOption(IntEnum):
+    """0x6007: reaction to a lost connection (heartbeat consumer timeout)."""
+
+    NO_ACTION = 0
+    FAULT = 1
+    DISABLE_VOLTAGE = 2
+    QUICK_STOP = 3
+
+
+@cache
+def load_od(node_id: int = DEFAULT_NODE_ID) -> ObjectDictionary:
+    """The drive's object dictionary for ``node_id`` (parsed once per node id; read-only)."""
+    return import_od(str(EDS_PATH), node_id)
