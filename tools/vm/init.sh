@@ -79,23 +79,43 @@ for ifc in ${VCAN_IFACES:-vcan0}; do
     ip link set "$ifc" up || fail "cannot bring $ifc up"
 done
 
-if [ "${INTERACTIVE:-0}" = 1 ]; then
-    stdin=/dev/ttyS0
-else
-    stdin=/dev/null
-    # No CR/LF translation: the host gets the job's bytes as written.
-    stty -F /dev/ttyS0 -onlcr
-    stty -F /dev/ttyS1 -onlcr
+# The job's stdout/stderr are ttys only where the host's are (OUT_TTY/ERR_TTY); otherwise they
+# are pipes, so that programs behave as they would on the host (no colours, no tty probing).
+# No CR/LF translation: the host gets the bytes as written (a host terminal, even in QEMU's
+# raw mode, keeps its own output processing).
+stty -F /dev/ttyS0 -onlcr
+stty -F /dev/ttyS1 -onlcr
+out=/dev/ttyS0 err=/dev/ttyS1 pumps=
+if [ "${OUT_TTY:-0}" != 1 ]; then
+    mkfifo /job.out
+    cat /job.out >/dev/ttyS0 &
+    pumps="$pumps $!" out=/job.out
+fi
+if [ "${MERGE:-0}" = 1 ]; then
+    err=$out
+elif [ "${ERR_TTY:-0}" != 1 ]; then
+    mkfifo /job.err
+    cat /job.err >/dev/ttyS1 &
+    pumps="$pumps $!" err=/job.err
 fi
 
 echo started >/res/started
 log "running job"
 if [ "${INTERACTIVE:-0}" = 1 ]; then
-    setsid -c chroot /newroot /bin/bash /tmp/.vcan-vm/job.sh <"$stdin" >/dev/ttyS0 2>/dev/ttyS1
+    setsid -c chroot /newroot /bin/bash /tmp/.vcan-vm/job.sh </dev/ttyS0 >"$out" 2>"$err"
 else
-    chroot /newroot /bin/bash /tmp/.vcan-vm/job.sh <"$stdin" >/dev/ttyS0 2>/dev/ttyS1
+    chroot /newroot /bin/bash /tmp/.vcan-vm/job.sh </dev/null >"$out" 2>"$err"
 fi
 rc=$?
 echo "$rc" >/res/rc.tmp && mv /res/rc.tmp /res/rc
 log "job exited with $rc"
+# Let the pumps drain; give up after ~3 s (a background process of the job may hold the pipe).
+n=0
+while [ -n "$pumps" ] && [ "$n" -lt 30 ]; do
+    alive=
+    for p in $pumps; do kill -0 "$p" 2>/dev/null && alive="$alive $p"; done
+    pumps=$alive
+    [ -n "$pumps" ] && sleep 0.1
+    n=$((n + 1))
+done
 poweroff_now
