@@ -1,7 +1,7 @@
 """MCAP recorder: the control loop enqueues plain values, a background thread writes them.
 
 ``Recorder.put`` only enqueues a ``(channel, log_time_ns, payload, publish_time_ns)`` tuple
-with ``put_nowait``; when the bounded queue is full the record is dropped and counted
+with ``put_nowait``; when ``queue_size`` records wait already, the record is dropped and counted
 (``Recorder.stats``), never silently. The writer thread converts each payload with its
 channel's ``encode`` callable, serialises it to JSON and adds it to the current chunk.
 
@@ -173,8 +173,11 @@ class Recorder:
         if queue_size < 1 or chunk_bytes < 1 or chunk_interval_s <= 0:
             raise ValueError("queue_size, chunk_bytes and chunk_interval_s must be positive")
         self.path = os.fspath(path)
-        self._queue: queue.Queue[Any] = queue.Queue(queue_size)
-        self._put_nowait = self._queue.put_nowait
+        # SimpleQueue: put_nowait is C code, several times cheaper than queue.Queue's; the
+        # bound is kept by put() (exact for one producer thread per recorder).
+        self._queue: queue.SimpleQueue[Any] = queue.SimpleQueue()
+        self._queue_size = queue_size
+        self._qsize, self._put_nowait = self._queue.qsize, self._queue.put_nowait
         self._chunk_bytes = chunk_bytes
         self._chunk_interval_s = chunk_interval_s
         self._fsync = fsync
@@ -219,12 +222,9 @@ class Recorder:
         ``log_time_ns``: the sample time of the record, ns (≥ 0) on the run's clock;
         ``publish_time_ns`` defaults to it. ``payload`` must be immutable.
         """
-        if not self._closed:
-            try:
-                self._put_nowait((channel, log_time_ns, payload, publish_time_ns))
-                return True
-            except queue.Full:
-                pass
+        if self._qsize() < self._queue_size and not self._closed:
+            self._put_nowait((channel, log_time_ns, payload, publish_time_ns))
+            return True
         with self._drop_lock:
             channel.dropped += 1
         return False
@@ -275,12 +275,7 @@ class Recorder:
             if self._closed:
                 return
             self._closed = True
-        while self._thread.is_alive():
-            try:
-                self._queue.put(_STOP, timeout=0.1)
-                break
-            except queue.Full:
-                continue
+        self._queue.put(_STOP)
         self._thread.join()
         self._drop_queued()
         with self._lock:
