@@ -62,7 +62,8 @@ COMPARE_COLUMNS = (
 
 def compare_table(rows: Sequence[dict[str, Any]]) -> str:
     """One line per (controller, load) run: the paper's comparison."""
-    head = f"{'controller':<10} {'load kg':>7} " + " ".join(f"{h:>12}" for _, h, _ in COMPARE_COLUMNS)
+    cols = " ".join(f"{h:>12}" for _, h, _ in COMPARE_COLUMNS)
+    head = f"{'controller':<10} {'load kg':>7} {cols}"
     lines = [head, "-" * len(head)]
     for r in rows:
         m = r["metrics"]

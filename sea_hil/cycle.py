@@ -32,9 +32,68 @@ class CycleRecord:
     estimates: Estimates
     safe: SafeCommand
 
+    # --- flat view: the fields of the recorder's /sea/state channel (STATE_FIELDS) ---------
+    @property
+    def t_s(self) -> float:
+        return self.t_ns * 1e-9
+
     @property
     def current_cmd_permille(self) -> float:
         return self.safe.current_permille
+
+    @property
+    def current_limit_permille(self) -> float:
+        return self.safe.status.limiter.limit_permille
+
+    @property
+    def dq_rad_s(self) -> float:
+        return self.estimates.dq_rad_s
+
+    @property
+    def dtheta_rad_s(self) -> float:
+        return self.estimates.dtheta_rad_s
+
+    @property
+    def sigma1(self) -> float:
+        return self.estimates.sigma1
+
+    @property
+    def sigma2(self) -> tuple[float, float, float]:
+        return self.estimates.sigma2
+
+    @property
+    def x_hat(self) -> tuple[float, float, float, float]:
+        return self.estimates.x_hat
+
+    @property
+    def u1(self) -> float:
+        return self.estimates.u1
+
+    @property
+    def u2(self) -> float:
+        return self.estimates.u2
+
+    @property
+    def limiter_clamped(self) -> bool:
+        return self.safe.status.limiter.clamped
+
+    @property
+    def limiter_slew_limited(self) -> bool:
+        return self.safe.status.limiter.slew_limited
+
+    @property
+    def limiter_derate(self) -> float:
+        lim = self.safe.status.limiter
+        return lim.limit_permille / lim.rated_limit_permille
+
+    @property
+    def safety_status(self) -> str:
+        return "OK" if self.safe.status.ok else "FAULT"
+
+    @property
+    def fault_reason(self) -> str | None:
+        st = self.safe.status
+        return None if st.reason is None else f"{st.reason.name.lower()}: {st.detail}"
 
 
 class ControlCycle:

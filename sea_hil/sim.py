@@ -3,6 +3,8 @@
 Timing matches the CAN path exactly: the sample of cycle k is taken at t_k = k·T, and the
 command computed from it acts over [t_{k+d}, t_{k+d+1}) with d = actuation_delay_cycles (1 for
 a CiA 402 drive in cyclic synchronous torque mode, which applies a target at the next SYNC).
+Positions and currents are quantised exactly as the emulated devices quantise them (encoder
+increments, whole ‰ in the PDOs), so a lockstep CAN run reproduces ``sim`` bit for bit.
 """
 
 from __future__ import annotations
@@ -110,6 +112,6 @@ def simulate(cfg: Config, on_cycle: Callable[[CycleRecord], None] | None = None)
         result.true_dq_rad_s.append(s.dq_rad_s)
         if on_cycle is not None:
             on_cycle(rec)
-        pending.append(rec.safe.current_permille)
+        pending.append(float(round(rec.safe.current_permille)))  # RPDO carries whole ‰
         model.step(pending.popleft())
     return result

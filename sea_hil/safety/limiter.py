@@ -14,6 +14,7 @@ from dataclasses import dataclass
 class LimitedCurrent:
     permille: float  # the current to command, ‰
     limit_permille: float  # the limit in force this cycle (derated or not), ‰
+    rated_limit_permille: float  # the configured limit before any derating, ‰
     clamped: bool  # the request exceeded the limit
     slew_limited: bool  # the slew-rate limit acted
     derated: bool  # the i²t budget is spent; the limit is the derated one
@@ -73,5 +74,6 @@ class CurrentLimiter:
         self._out = out
         self._h = self._a * self._h + (1.0 - self._a) * out * out
         return LimitedCurrent(
-            out, limit, clamped, slewed, self._derated, math.sqrt(self._h), invalid
+            out, limit, self.limit_permille, clamped, slewed, self._derated,
+            math.sqrt(self._h), invalid,
         )

@@ -1,0 +1,1 @@
+"""Runtime: bus opening, clocks, the controller node loop and the emulator node loop."""

@@ -1,0 +1,460 @@
+"""The controller node: brings the drive and encoder up, runs the loop, brings them down.
+
+One cycle is literally read → update → write::
+
+    wait for cycle k ─► send SYNC (+ heartbeat when due) ─► gather TPDOs ─► ControlCycle.step
+    ─► DriveHost.step (CiA 402 state machine) ─► send RPDO ─► recorder.put (never blocks)
+
+Time: the control math runs on the cycle clock (lockstep: k·T exactly; real time: absolute
+deadlines). Device supervision (heartbeats, state-machine timeouts, SDO) always runs on the
+wall clock, like the devices themselves.
+
+Raises (from ``execute``): DeviceError when a device does not answer or refuses its
+configuration, FeedbackTimeout when it does not enable, BusError when the bus fails. A
+safety trip is not an exception: it ends the run with ``RunResult.fault`` set.
+"""
+
+from __future__ import annotations
+
+import time
+from collections.abc import Callable
+from dataclasses import dataclass, field
+from typing import Any
+
+import can
+
+from drivers.cia301.bringup import DeviceIdentity, send_nmt
+from drivers.cia301.bus_sdo import BusSdoClient
+from drivers.cia301.heartbeat import HeartbeatProducer, HeartbeatState
+from drivers.cia301.nmt import NmtCommand, NmtState
+from drivers.cia301.sync import make_sync
+from drivers.cia402 import DriveHost, DriveSetup, DriveState, DriveTarget, configure_drive
+from drivers.cia402 import load_od as drive_od
+from drivers.cia406 import EncoderHost, EncoderSetup, configure_encoder
+from drivers.cia406 import load_od as encoder_od
+from sea_hil import build
+from sea_hil.config import Config
+from sea_hil.cycle import ControlCycle, CycleRecord
+from sea_hil.errors import BusError, FeedbackTimeout
+from sea_hil.record.recorder import RecordSink
+from sea_hil.record.schemas import (
+    CanFrame,
+    JointState,
+    JointStates,
+    LogEvent,
+    LogLevel,
+    add_sea_channels,
+)
+from sea_hil.runtime.busstats import BusStats
+from sea_hil.runtime.clock import LockstepClock, RealTimeClock, RealtimeSetup, try_realtime
+from sea_hil.runtime.timing import TimingStats
+from sea_hil.safety.guard import Health
+from sea_hil.safety.watchdog import Trip
+from sea_hil.trajectory import reference
+
+MS = 1_000_000
+ENABLE_TIMEOUT_NS = 2_000 * MS  # bring-up: OPERATION ENABLED within 2 s
+DISABLE_TIMEOUT_NS = 500 * MS  # bring-down: SWITCH ON DISABLED within 0.5 s
+QUICK_STOP_CYCLES = 20  # after a trip: cycles of quick-stop controlword before bring-down
+SEND_RETRIES = 3
+
+
+@dataclass(frozen=True)
+class RunOptions:
+    lockstep: bool = True
+    duration_s: float | None = None  # None: the scenario's duration
+    realtime_scheduling: bool = True  # ask for SCHED_FIFO and a CPU (real time only)
+    feedback_budget_ns: int = 600_000  # real time: wait this long after SYNC for TPDOs
+    on_idle: Callable[[], None] | None = None  # called while waiting (in-process emulator)
+    recorder: RecordSink | None = None
+    status_line: Callable[[CycleRecord], None] | None = None  # every ~0.1 s
+    deadline_tolerance_us: float = 1000.0  # a cycle later than this past its deadline missed
+
+
+@dataclass(frozen=True, slots=True)
+class TimingRecord:
+    """Payload of /sea/timing (field names = the recorder's TIMING_FIELDS)."""
+
+    period_error_us: float
+    compute_us: float
+    feedback_latency_us: float
+    overrun: bool
+
+
+@dataclass
+class RunResult:
+    cfg: Config
+    lockstep: bool
+    records: list[CycleRecord] = field(default_factory=list)
+    exit_reason: str = "completed"  # completed | fault | interrupted
+    fault: Trip | None = None
+    timing: TimingStats = field(default_factory=TimingStats)
+    bus: BusStats = field(default_factory=lambda: BusStats(1_000_000))
+    realtime: RealtimeSetup | None = None
+    identities: dict[str, DeviceIdentity] = field(default_factory=dict)
+    events: list[str] = field(default_factory=list)
+    wall_s: float = 0.0
+
+
+class ControllerNode:
+    """Runs one scenario of ``cfg`` on ``bus`` against a CiA 402 drive and a CiA 406 encoder."""
+
+    def __init__(self, cfg: Config, bus: can.BusABC, options: RunOptions) -> None:
+        self.cfg = cfg
+        self.bus = bus
+        self.opt = options
+        c = cfg.can
+        self.period_ns = round(cfg.controller.period_s * 1e9)
+        hb_timeout = c.heartbeat_timeout_ms * MS
+        self.drive = DriveHost(
+            c.drive_node,
+            increments_per_rev=cfg.encoders.motor_increments_per_rev,
+            heartbeat_timeout_ns=hb_timeout,
+            transition_timeout_ns=500 * MS,
+        )
+        self.encoder = EncoderHost(
+            c.encoder_node,
+            increments_per_rev=cfg.encoders.link_increments_per_rev,
+            heartbeat_timeout_ns=hb_timeout,
+        )
+        self.heartbeat = HeartbeatProducer(
+            c.controller_node, c.heartbeat_period_ms * MS, NmtState.OPERATIONAL
+        )
+        self.cycle = ControlCycle(
+            build.make_controller(cfg),
+            build.make_guard(cfg),
+            reference(cfg.scenario),
+            self.period_ns,
+            cfg.plant.spring_stiffness_nm_per_rad,
+        )
+        self.clock: LockstepClock | RealTimeClock = (
+            LockstepClock(self.period_ns) if options.lockstep else RealTimeClock(self.period_ns)
+        )
+        self.result = RunResult(cfg, options.lockstep, bus=BusStats(cfg.bus.bitrate))
+        self.result.timing.tolerance_us = options.deadline_tolerance_us
+        self._stop: str | None = None
+        self._t0_wall = time.monotonic_ns()
+        self._channels = add_sea_channels(options.recorder) if options.recorder else None
+        self._log_frames = options.recorder is not None
+
+    # --- control from outside (signal handlers) -------------------------------------------
+    def request_stop(self, reason: str) -> None:
+        """Ask the loop to end after the current cycle (safe from a signal handler)."""
+        self._stop = reason
+
+    # --- I/O helpers ------------------------------------------------------------------------
+    def wall_ns(self) -> int:
+        return time.monotonic_ns() - self._t0_wall
+
+    def _send(self, msg: can.Message) -> bool:
+        """Send with a few retries (e.g. ENOBUFS); a persistent failure is counted, not raised."""
+        for attempt in range(SEND_RETRIES):
+            try:
+                self.bus.send(msg)
+                self.result.bus.tx(msg.dlc)
+                if self._log_frames:
+                    self._put_frame(msg, False)
+                return True
+            except can.CanError:
+                self.result.bus.send_retries += attempt > 0
+        self.result.bus.send_errors += 1
+        return False
+
+    def _send_or_raise(self, msg: can.Message) -> None:
+        if not self._send(msg):
+            raise BusError(f"{self.bus.channel_info}: cannot send 0x{msg.arbitration_id:03X}")
+
+    def _dispatch(self, msg: can.Message) -> None:
+        """Hand a received frame to both hosts (each ignores what is not its node's)."""
+        t = self.wall_ns()
+        self.result.bus.rx(msg.dlc)
+        self.drive.receive(msg, t)
+        self.encoder.receive(msg, t)
+        if self._log_frames:
+            self._put_frame(msg, True)
+
+    def _put_frame(self, msg: can.Message, is_rx: bool) -> None:
+        assert self._channels is not None and self.opt.recorder is not None
+        t = self.clock.now_ns() if self.opt.lockstep else self.wall_ns()
+        self.opt.recorder.put(
+            self._channels.frames,
+            max(t, 0),
+            CanFrame(t, msg.arbitration_id, msg.is_extended_id, msg.dlc, bytes(msg.data), is_rx),
+        )
+
+    def _event(self, level: LogLevel, text: str, t_ns: int | None = None) -> None:
+        self.result.events.append(text)
+        if self._channels is not None and self.opt.recorder is not None:
+            t = self.clock.now_ns() if t_ns is None else t_ns
+            self.opt.recorder.put(self._channels.events, t, LogEvent(t, int(level), text))
+
+    def _drain(self) -> None:
+        try:
+            while (msg := self.bus.recv(timeout=0)) is not None:
+                self._dispatch(msg)
+        except can.CanError as exc:
+            raise BusError(f"{self.bus.channel_info}: receive failed: {exc}") from exc
+
+    def _idle(self) -> None:
+        if self.opt.on_idle is not None:
+            self.opt.on_idle()
+
+    def _heartbeat(self) -> None:
+        beat = self.heartbeat.poll(self.wall_ns())
+        if beat is not None:
+            self._send(beat)
+
+    def _sync(self) -> int:
+        """SYNC (and the heartbeat when due); returns the SYNC's wall time."""
+        t = self.wall_ns()
+        self._send_or_raise(make_sync())
+        self._heartbeat()
+        return t
+
+    def _gather(self, drive_seen: int, enc_seen: int, deadline_wall_ns: int) -> bool:
+        """Receive until this SYNC's TPDOs are in or the deadline passes; True if complete."""
+        while True:
+            self._idle()
+            self._drain()
+            if (
+                self.drive.feedback.samples > drive_seen
+                and self.encoder.feedback.samples > enc_seen
+            ):
+                return True
+            remaining = deadline_wall_ns - self.wall_ns()
+            if remaining <= 0:
+                return False
+            try:
+                msg = self.bus.recv(
+                    timeout=min(remaining * 1e-9, 0.002 if self.opt.on_idle else 0.05)
+                )
+            except can.CanError as exc:
+                raise BusError(f"{self.bus.channel_info}: receive failed: {exc}") from exc
+            if msg is not None:
+                self._dispatch(msg)
+
+    def _sdo(self, node: int, od: Any) -> BusSdoClient:
+        return BusSdoClient(
+            self.bus,
+            node,
+            od,
+            timeout_s=self.cfg.can.sdo_timeout_s,
+            on_idle=self.opt.on_idle,
+            on_other=self._dispatch,
+        )
+
+    # --- bring-up -----------------------------------------------------------------------------
+    def bring_up(self) -> None:
+        """Configure both nodes over SDO, start them, and enable the drive with zero torque."""
+        c, s = self.cfg.can, self.cfg.safety
+        for node in (c.drive_node, c.encoder_node):
+            send_nmt(self.bus, NmtCommand.ENTER_PRE_OPERATIONAL, node)
+        self._idle()
+        self._drain()
+        drive_setup = DriveSetup(
+            controller_node_id=c.controller_node,
+            consumer_time_ms=c.heartbeat_timeout_ms,
+            producer_time_ms=c.heartbeat_period_ms,
+            max_current_permille=round(s.current_limit_permille),
+            increments_per_rev=self.cfg.encoders.motor_increments_per_rev,
+        )
+        # The drive starts watching our heartbeat at the first one it receives (CiA 301).
+        self.heartbeat.restart(self.heartbeat.period_ns)
+        self._heartbeat()
+        self.result.identities["drive"] = configure_drive(
+            self._sdo(c.drive_node, drive_od(c.drive_node)), drive_setup
+        )
+        self.result.identities["encoder"] = configure_encoder(
+            self._sdo(c.encoder_node, encoder_od(c.encoder_node)),
+            EncoderSetup(self.cfg.encoders.link_increments_per_rev, c.heartbeat_period_ms),
+        )
+        for node in (c.drive_node, c.encoder_node):
+            send_nmt(self.bus, NmtCommand.START, node)
+        self._event(LogLevel.INFO, "devices configured and started", 0)
+        self.drive.request(
+            DriveTarget.FAULT_RESET if self.drive.state is DriveState.FAULT else DriveTarget.ENABLED
+        )
+        self._walk(DriveTarget.ENABLED, ENABLE_TIMEOUT_NS)
+        self._event(LogLevel.INFO, "drive OPERATION ENABLED", 0)
+
+    def _walk(self, target: DriveTarget, timeout_ns: int) -> None:
+        """SYNC cycles with zero torque until the drive reaches ``target``.
+
+        Returns at the SYNC whose feedback shows the target reached: that SYNC's sample is
+        cycle 0 of the run. Raises FeedbackTimeout when the drive does not get there.
+        """
+        start = self.wall_ns()
+        self.drive.request(target)
+        while True:
+            d0, e0 = self.drive.feedback.samples, self.encoder.feedback.samples
+            t = self._sync()
+            budget = (
+                (self.cfg.can.feedback_timeout_s * 1e9) if self.opt.lockstep else self.period_ns
+            )
+            self._gather(d0, e0, t + int(budget))
+            if self.drive.state is DriveState.FAULT and target is DriveTarget.ENABLED:
+                self.drive.request(DriveTarget.FAULT_RESET)
+            elif (
+                self.drive.target is DriveTarget.FAULT_RESET
+                and self.drive.state is not DriveState.FAULT
+            ):
+                self.drive.request(target)
+            step = self.drive.step(self.wall_ns())
+            if step.reached and self.drive.target is target:
+                return
+            self._send(self.drive.make_rpdo(0.0))
+            if self.wall_ns() - start > timeout_ns:
+                fault = f"; last fault: {step.fault.name}" if step.fault else ""
+                raise FeedbackTimeout(
+                    f"drive node {self.cfg.can.drive_node} did not reach {target.value} within "
+                    f"{timeout_ns / 1e9:g} s (state {self.drive.state.value}{fault})"
+                )
+            if not self.opt.lockstep:
+                time.sleep(max(0.0, (self.period_ns - (self.wall_ns() - t)) * 1e-9))
+
+    # --- the loop ------------------------------------------------------------------------------
+    def run(self) -> RunResult:
+        """Cycles until the duration, a latched fault, or a stop request."""
+        res = self.result
+        opt = self.opt
+        duration = self.cfg.scenario.duration_s if opt.duration_s is None else opt.duration_s
+        n_cycles = round(duration / self.cfg.controller.period_s)
+        if not opt.lockstep and opt.realtime_scheduling:
+            res.realtime = try_realtime()
+        drive, enc = self.drive, self.encoder
+        clock = self.clock
+        status_every = max(1, round(0.1 / self.cfg.controller.period_s))
+        chan = self._channels
+        rec_sink = opt.recorder
+        latched_at: int | None = None
+        fb_timeout = int(self.cfg.can.feedback_timeout_s * 1e9)
+        overrun = False
+        # Cycle 0 uses the feedback of the SYNC that showed the drive enabled (bring-up).
+        first = True
+        clock.start()
+        wall_start = time.perf_counter()
+        k = 0
+        while k < n_cycles:
+            if first:
+                wake_err_ns, t_sync, complete = 0, self.wall_ns(), True
+                first = False
+            else:
+                wake_err_ns = clock.wait_cycle(k)
+                d0, e0 = drive.feedback.samples, enc.feedback.samples
+                t_sync = self._sync()
+                deadline = t_sync + (fb_timeout if opt.lockstep else opt.feedback_budget_ns)
+                complete = self._gather(d0, e0, deadline)
+            t_fb = self.wall_ns()
+            step_hb = drive.check_heartbeat(t_fb)
+            enc_hb = enc.check_heartbeat(t_fb)
+            fault = drive.last_fault
+            drive_fault = None
+            if drive.state in (DriveState.FAULT, DriveState.FAULT_REACTION_ACTIVE):
+                drive_fault = fault.name if fault else f"drive in {drive.state.value}"
+            elif latched_at is None and drive.state is not DriveState.OPERATION_ENABLED:
+                drive_fault = f"drive left OPERATION ENABLED ({drive.state.value})"
+            health = Health(
+                fresh=complete,
+                overrun=overrun,
+                drive_fault=drive_fault,
+                drive_heartbeat_lost=step_hb is HeartbeatState.TIMED_OUT,
+                encoder_heartbeat_lost=enc_hb is HeartbeatState.TIMED_OUT,
+            )
+            fb = drive.feedback
+            rec = self.cycle.step(
+                k,
+                enc.feedback.position_rad,
+                fb.position_rad,
+                float(fb.current_actual_permille),
+                health,
+            )
+            if rec.safe.quick_stop and latched_at is None:
+                latched_at = k
+                trip = self.cycle.guard.trip
+                res.fault = trip
+                res.exit_reason = "fault"
+                drive.request(DriveTarget.QUICK_STOP)
+                if trip is not None:
+                    self._event(
+                        LogLevel.ERROR,
+                        f"safety fault: {trip.reason.value}: {trip.detail}",
+                        rec.t_ns,
+                    )
+            drive.step(self.wall_ns())
+            self._send(drive.make_rpdo(rec.safe.current_permille))
+            t_done = self.wall_ns()
+            compute_us = (t_done - t_fb) / 1e3
+            latency_us = (t_fb - t_sync) / 1e3
+            late_us = wake_err_ns / 1e3 + (t_done - t_sync) / 1e3
+            overrun = (not opt.lockstep) and late_us > opt.deadline_tolerance_us
+            res.timing.add(wake_err_ns / 1e3, compute_us, latency_us if complete else None, overrun)
+            res.records.append(rec)
+            if chan is not None and rec_sink is not None:
+                rec_sink.put(chan.state, rec.t_ns, rec)
+                rec_sink.put(
+                    chan.timing,
+                    rec.t_ns,
+                    TimingRecord(wake_err_ns / 1e3, compute_us, latency_us, overrun),
+                )
+                if k % 10 == 0:
+                    rec_sink.put(
+                        chan.joint_states,
+                        rec.t_ns,
+                        JointStates(
+                            rec.t_ns,
+                            (
+                                JointState("link", rec.q_rad, rec.dq_rad_s, rec.spring_torque_nm),
+                                JointState(
+                                    "motor", rec.theta_rad, rec.dtheta_rad_s, rec.safe.torque_nm
+                                ),
+                            ),
+                        ),
+                    )
+            if opt.status_line is not None and k % status_every == 0:
+                opt.status_line(rec)
+            k += 1
+            if not opt.lockstep:
+                # a stall: skip the deadlines already missed instead of running them back to back
+                behind = (clock.now_ns() // self.period_ns) - k
+                if behind > 0:
+                    res.timing.missed_deadlines += behind
+                    k += behind
+            if latched_at is not None and k - latched_at >= QUICK_STOP_CYCLES:
+                break
+            if self._stop is not None:
+                res.exit_reason = "interrupted"
+                self._event(LogLevel.WARNING, f"stop requested: {self._stop}", rec.t_ns)
+                break
+        res.wall_s = time.perf_counter() - wall_start
+        return res
+
+    # --- bring-down -----------------------------------------------------------------------------
+    def bring_down(self) -> None:
+        """Zero torque, disable, NMT stop. Best effort: never raises on a dead device."""
+        try:
+            deadline = self.wall_ns() + DISABLE_TIMEOUT_NS
+            self.drive.request(DriveTarget.DISABLED)
+            while self.wall_ns() < deadline:
+                d0, e0 = self.drive.feedback.samples, self.encoder.feedback.samples
+                t = self._sync()
+                wait = self.period_ns * (50 if self.opt.lockstep else 1)
+                self._gather(d0, e0, t + wait)
+                step = self.drive.step(self.wall_ns())
+                self._send(self.drive.make_rpdo(0.0))
+                if step.reached:
+                    break
+                if not self.opt.lockstep:
+                    time.sleep(self.period_ns * 1e-9)
+            for node in (self.cfg.can.drive_node, self.cfg.can.encoder_node):
+                send_nmt(self.bus, NmtCommand.STOP, node)
+            self._idle()
+        except BusError:
+            pass
+
+    def execute(self) -> RunResult:
+        """bring_up, run, and always bring_down."""
+        try:
+            self.bring_up()
+            return self.run()
+        finally:
+            self.bring_down()

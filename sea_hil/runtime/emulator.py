@@ -1,0 +1,161 @@
+"""The plant emulator node: the SEA model behind an emulated CiA 402 drive and CiA 406 encoder.
+
+Mirror image of the controller's cycle: SYNC ─► (integrate the plant) ─► devices apply the
+RPDO latched since the last SYNC and sample the plant ─► TPDOs. Device supervision
+(heartbeats, consumer timeouts) always runs on the wall clock, like real devices; the plant
+runs on SYNCs (lockstep: exactly one period per SYNC, so a run is deterministic whatever the
+machine's speed) or on the wall clock (real time: integrated up to now at each SYNC and tick).
+"""
+
+from __future__ import annotations
+
+import time
+from collections.abc import Callable
+from dataclasses import dataclass
+
+import can
+
+from drivers.cia301.bus_io import send_all
+from drivers.cia301.cob_id import FunctionCode
+from drivers.cia301.sync import is_sync_payload
+from drivers.cia402 import DriveState, EmulatedDrive
+from drivers.cia406 import EmulatedEncoder
+from sea_hil import build
+from sea_hil.config import Config
+from sea_hil.runtime.plant import EmulatedSea
+
+SYNC_ID = int(FunctionCode.SYNC)  # 0x080
+POWERED = (DriveState.OPERATION_ENABLED, DriveState.QUICK_STOP_ACTIVE)
+MAX_CATCH_UP_PERIODS = 2000  # real time: never integrate more than 2 s in one go
+
+
+@dataclass
+class EmulatorStats:
+    frames_rx: int = 0
+    frames_tx: int = 0
+    syncs: int = 0
+    send_errors: int = 0
+
+
+class EmulatorNode:
+    """Owns the plant and both devices; the caller owns the bus loop (or calls ``serve``)."""
+
+    def __init__(
+        self,
+        cfg: Config,
+        bus: can.BusABC,
+        *,
+        lockstep: bool,
+        wall_ns: Callable[[], int] = time.monotonic_ns,
+    ) -> None:
+        self.cfg = cfg
+        self.bus = bus
+        self.lockstep = lockstep
+        self.wall_ns = wall_ns
+        self.period_ns = round(cfg.controller.period_s * 1e9)
+        self.plant = EmulatedSea(build.make_model(cfg))
+        self.drive = EmulatedDrive(
+            self.plant,
+            cfg.can.drive_node,
+            increments_per_rev=cfg.encoders.motor_increments_per_rev,
+        )
+        self.encoder = EmulatedEncoder(
+            self.plant,
+            cfg.can.encoder_node,
+            increments_per_rev=cfg.encoders.link_increments_per_rev,
+        )
+        self.devices = (self.drive, self.encoder)
+        self.stats = EmulatorStats()
+        self.running = False  # the plant integrates (brake released)
+        self._t0_ns = 0
+        self.on_sync: Callable[[EmulatorNode], None] | None = None  # hook (fault injection)
+
+    # --- life cycle ---------------------------------------------------------------------------
+    def boot(self) -> None:
+        """Power both devices on: boot-up messages, NMT pre-operational."""
+        t = self.wall_ns()
+        self._send([f for d in self.devices for f in d.boot(t)])
+
+    def handle(self, msg: can.Message) -> None:
+        """Process one received frame (never raises on bad frames)."""
+        self.stats.frames_rx += 1
+        t = self.wall_ns()
+        is_sync = (
+            msg.arbitration_id == SYNC_ID
+            and not msg.is_extended_id
+            and not msg.is_remote_frame
+            and is_sync_payload(msg.data)
+        )
+        if is_sync:
+            self._before_sync(t)
+        out = [f for d in self.devices for f in d.receive(msg, t)]
+        if is_sync:
+            self._after_sync(t)
+        self._send(out)
+
+    def tick(self) -> None:
+        """Let time pass: heartbeats, consumer timeouts, real-time plant integration."""
+        t = self.wall_ns()
+        if self.running and not self.lockstep:
+            self._catch_up(t)
+        self._send([f for d in self.devices for f in d.tick(t)])
+
+    def pump(self, limit: int = 1000) -> int:
+        """Handle every frame already received, without waiting; then tick. Returns the count."""
+        n = 0
+        while n < limit:
+            msg = self.bus.recv(timeout=0)
+            if msg is None:
+                break
+            self.handle(msg)
+            n += 1
+        self.tick()
+        return n
+
+    def serve(self, should_stop: Callable[[], bool], poll_s: float = 0.0005) -> None:
+        """Run until ``should_stop()``: receive with a short timeout, handle, tick."""
+        while not should_stop():
+            msg = self.bus.recv(timeout=poll_s)
+            if msg is not None:
+                self.handle(msg)
+                # drain what else is queued before ticking
+                while (more := self.bus.recv(timeout=0)) is not None:
+                    self.handle(more)
+            self.tick()
+
+    # --- plant timing --------------------------------------------------------------------------
+    def _before_sync(self, t: int) -> None:
+        self.stats.syncs += 1
+        if self.drive.state not in POWERED:
+            self.running = False
+            self.plant.set_target_torque_permille(0.0)
+            self.plant.hold()
+            return
+        if self.running:
+            if self.lockstep:
+                self.plant.advance(1)
+            else:
+                self._catch_up(t)
+
+    def _after_sync(self, t: int) -> None:
+        if not self.running and self.drive.state in POWERED:
+            self.running = True  # brake released: this SYNC's sample is the plant's t = 0
+            self._t0_ns = t
+            self.plant.steps = 0
+        if self.on_sync is not None:
+            self.on_sync(self)
+
+    def _catch_up(self, t: int) -> None:
+        due = (t - self._t0_ns) // self.period_ns
+        behind = due - self.plant.steps
+        if behind > 0:
+            self.plant.advance(min(behind, MAX_CATCH_UP_PERIODS))
+            self.plant.steps = max(self.plant.steps, due)
+
+    def _send(self, frames: list[can.Message]) -> None:
+        if not frames:
+            return
+        try:
+            self.stats.frames_tx += send_all(self.bus, frames)
+        except Exception:  # a full queue must not kill the emulator; it is counted
+            self.stats.send_errors += 1

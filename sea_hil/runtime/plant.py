@@ -1,0 +1,59 @@
+"""The SEA model behind the emulated drive and encoder (their DrivePlant and EncoderPlant).
+
+The emulated SEA has a holding brake: the plant is frozen (at rest, holding its own gravity)
+while the drive is not powering the motor (OPERATION ENABLED or QUICK STOP ACTIVE), and
+integrates one control period per step otherwise. The first SYNC at which the drive is
+enabled is the plant's t = 0, so a CAN run and ``sim`` start from the same state.
+"""
+
+from __future__ import annotations
+
+from sea_hil.model.sea import SeaModel, SeaState
+
+
+class EmulatedSea:
+    """Adapter from the drivers' plant protocols to :class:`SeaModel`."""
+
+    def __init__(self, model: SeaModel) -> None:
+        self.model = model
+        self.initial: SeaState = model.state
+        self.command_permille = 0.0  # what the drive asks of the current loop
+        self.steps = 0  # control periods integrated
+        self.external_torque_nm = 0.0
+
+    # --- DrivePlant --------------------------------------------------------------------------
+    def motor_position_rad(self) -> float:
+        return self.model.state.theta_rad
+
+    def motor_velocity_rad_s(self) -> float:
+        return self.model.state.dtheta_rad_s
+
+    def current_permille(self) -> float:
+        return self.model.state.current_permille
+
+    def set_target_torque_permille(self, permille: float) -> None:
+        self.command_permille = permille
+
+    # --- EncoderPlant ------------------------------------------------------------------------
+    def link_position_rad(self) -> float:
+        return self.model.state.q_rad
+
+    def link_velocity_rad_s(self) -> float:
+        return self.model.state.dq_rad_s
+
+    # --- time --------------------------------------------------------------------------------
+    def advance(self, periods: int = 1) -> None:
+        """Integrate ``periods`` control periods with the command held."""
+        self.model.external_torque_nm = self.external_torque_nm
+        for _ in range(periods):
+            self.model.step(self.command_permille)
+        self.steps += periods
+
+    def hold(self) -> None:
+        """Brake engaged: the link stays where it is, at rest."""
+        s = self.model.state
+        self.model.state = SeaState(s.q_rad, 0.0, s.theta_rad, 0.0, s.current_permille)
+
+    def contact_torque_nm(self) -> float:
+        s = self.model.state
+        return self.model.contact_torque_nm(s.q_rad, s.dq_rad_s)
