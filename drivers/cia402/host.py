@@ -64,6 +64,7 @@ class DriveStep:
     reached: bool  # state is the target's
     waited_ns: int  # time in the current state without reaching the target
     timed_out: bool  # waited_ns > transition timeout: the drive does not follow
+    interrupted: bool  # the drive left OPERATION ENABLED by itself; held until re-requested
     heartbeat: HeartbeatState
     fault: EmcyEvent | None  # latest active EMCY, None after an error reset
 
@@ -103,6 +104,8 @@ class DriveHost(HostNode):
         self._target = DriveTarget.DISABLED
         self._controlword = int(Controlword.DISABLE_VOLTAGE)
         self._reset_edge_sent = False
+        self._was_enabled = False
+        self._interrupted = False
         self._wait_since_ns: int | None = None
         self._wait_state = DriveState.UNKNOWN
 
@@ -152,19 +155,38 @@ class DriveHost(HostNode):
         return self._controlword
 
     def request(self, target: DriveTarget) -> None:
-        """Ask for ``target``; :meth:`step` moves there one transition per cycle."""
+        """Ask for ``target``; :meth:`step` moves there one transition per cycle.
+
+        Requesting again re-arms the host after an interruption (see :meth:`step`) and, for
+        FAULT_RESET, makes a new rising edge of the fault-reset bit.
+        """
         if target is not self._target or target is DriveTarget.FAULT_RESET:
             self._wait_since_ns = None
+        self._interrupted = False
+        self._was_enabled = False
         if target is DriveTarget.FAULT_RESET:
             self._reset_edge_sent = False
         self._target = target
 
     def step(self, t_ns: int) -> DriveStep:
-        """Choose the next controlword from the latest state; check heartbeat and timeouts."""
+        """Choose the next controlword from the latest state; check heartbeat and timeouts.
+
+        If the drive leaves OPERATION ENABLED by itself while ENABLED is requested (fault,
+        quick stop on a lost heartbeat), the host does not climb back: it holds the quick-stop
+        controlword and reports ``interrupted`` until :meth:`request` is called again.
+        """
         heartbeat = self.check_heartbeat(t_ns)
         state, target = self._state, self._target
-        self._controlword = self._choose(state, target)
-        reached = state in TARGET_REACHED[target]
+        if target is DriveTarget.ENABLED:
+            if state is DriveState.OPERATION_ENABLED:
+                self._was_enabled = True
+            elif self._was_enabled:
+                self._interrupted = True
+        if self._interrupted:
+            self._controlword = int(Controlword.QUICK_STOP)
+        else:
+            self._controlword = self._choose(state, target)
+        reached = state in TARGET_REACHED[target] and not self._interrupted
         if reached:
             self._wait_since_ns = None
             waited = 0
@@ -179,6 +201,7 @@ class DriveHost(HostNode):
             reached,
             waited,
             waited > self.transition_timeout_ns,
+            self._interrupted,
             heartbeat,
             self.last_fault,
         )

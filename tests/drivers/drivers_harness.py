@@ -82,6 +82,7 @@ class Lockstep:
         self.t_ns = 0
         self.heartbeat = HeartbeatProducer(CONTROLLER_NODE, 10 * MS)
         self.controller_alive = True
+        self.last_beat_ns: int | None = None  # when the controller last sent its heartbeat
 
     def clock_ns(self) -> int:
         return self.t_ns
@@ -124,6 +125,7 @@ class Lockstep:
             beat = self.heartbeat.poll(self.t_ns)
             if beat is not None:
                 self.send((beat,))
+                self.last_beat_ns = self.t_ns
         self.send((make_sync(),))
         self.serve()
         self.collect()
