@@ -9,14 +9,18 @@ from __future__ import annotations
 import argparse
 import sys
 from collections.abc import Sequence
-from typing import Any
+from pathlib import Path
+from typing import TYPE_CHECKING, Any
 
 from sea_hil import __version__
 from sea_hil.cli_format import compare_table, metrics_table, to_json
 from sea_hil.config import Config, load_config, override, to_yaml
 from sea_hil.errors import BusError, ConfigError, SafetyFault, SeaHilError, UsageError
 
-EXIT_OK, EXIT_FAULT, EXIT_USAGE, EXIT_BUS = 0, 1, 2, 3
+if TYPE_CHECKING:
+    from sea_hil.runtime.bus import BusSpec
+
+EXIT_OK, EXIT_FAULT, EXIT_USAGE, EXIT_BUS, EXIT_INTERRUPTED = 0, 1, 2, 3, 130
 COMPARE_LOADS_KG = (0.75, 1.5, 2.25)
 CONTROLLERS = ("rrc", "l1rrc", "l1rrc-gc")
 
@@ -49,6 +53,39 @@ def add_controller_args(p: argparse.ArgumentParser) -> None:
                    help="L1 low-pass time constant T of D(s)=1/(s(Ts+1)^3), e.g. 0.005, 0.01, 0.02")
     p.add_argument("--target-deg", type=float, metavar="DEG", help="step target q_d")
     p.add_argument("--duration", type=float, metavar="S", help="run length in seconds")
+
+
+def add_bus_arg(p: argparse.ArgumentParser, required: bool = True) -> None:
+    p.add_argument(
+        "--bus", metavar="IFACE:CHANNEL", required=required,
+        help="python-can bus, e.g. socketcan:can0 (bench), socketcan:vcan0 (CI), virtual:sea "
+        "(one process), udp_multicast (two processes, private network namespace only)",
+    )
+
+
+def add_out_arg(p: argparse.ArgumentParser, default_on: bool) -> None:
+    what = ("default: a timestamped file under runs/" if default_on else "default: no log")
+    p.add_argument("--out", metavar="FILE.mcap", help=f"write an MCAP log of the run ({what})")
+    if default_on:
+        p.add_argument("--no-log", action="store_true", help="do not write an MCAP log")
+
+
+def log_path(args: argparse.Namespace, command: str) -> Path | None:
+    from sea_hil.runtime.session import default_log_path
+
+    if getattr(args, "out", None):
+        return Path(args.out)
+    if getattr(args, "no_log", True):
+        return None
+    return default_log_path(command)
+
+
+def bus_spec(args: argparse.Namespace, cfg: Config) -> BusSpec:
+    from sea_hil.runtime.bus import from_config, parse_bus
+
+    if getattr(args, "bus", None):
+        return parse_bus(args.bus, cfg.bus.bitrate)
+    return from_config(cfg.bus)
 
 
 def positive_duration(args: argparse.Namespace) -> None:
@@ -94,8 +131,18 @@ def cmd_sim(args: argparse.Namespace) -> int:
         rows = compare_runs(cfg)
         print(to_json(rows) if args.json else compare_table(rows))
         return EXIT_FAULT if any(r["metrics"]["faults"] for r in rows) else EXIT_OK
+    path = log_path(args, "sim")
     result = simulate(cfg)
     m = result.metrics()
+    if path is not None:
+        from sea_hil.runtime.session import open_recorder, record_sim
+
+        sink = open_recorder(path, cfg, sys.argv, None, args.config or ())
+        try:
+            record_sim(sink, result)
+        finally:
+            sink.close()
+        report_dropped(sink, path)
     if args.json:
         print(to_json(m))
     else:
@@ -117,6 +164,214 @@ def compare_runs(cfg: Config) -> list[dict[str, Any]]:
             rows.append({"controller": kind, "load_kg": load,
                          "metrics": simulate(c).metrics()})
     return rows
+
+
+def report_dropped(sink: Any, path: Path) -> None:
+    st = sink.stats()
+    if st.dropped:
+        print(f"sea-hil: warning: {st.dropped} log records dropped (queue full) in {path}",
+              file=sys.stderr)
+    if st.error:
+        print(f"sea-hil: warning: the log {path} is incomplete: {st.error}", file=sys.stderr)
+
+
+def cmd_emulate(args: argparse.Namespace) -> int:
+    from sea_hil.runtime.bus import open_bus
+    from sea_hil.runtime.emulator import EmulatorNode
+    from sea_hil.runtime.session import stop_on_signals
+
+    cfg = resolve_config(args)
+    spec = bus_spec(args, cfg)
+    bus = open_bus(spec)
+    stop: list[str] = []
+    try:
+        emu = EmulatorNode(cfg, bus, lockstep=args.lockstep)
+        emu.boot()
+        mode = "lockstep" if args.lockstep else "real time"
+        print(f"sea-hil emulate: drive node {cfg.can.drive_node}, encoder node "
+              f"{cfg.can.encoder_node} on {spec} ({mode}); Ctrl-C to stop", file=sys.stderr)
+        with stop_on_signals(stop.append):
+            emu.serve(lambda: bool(stop))
+    finally:
+        bus.shutdown()
+    print(f"sea-hil emulate: stopped ({stop[0] if stop else 'done'}), {emu.stats.syncs} SYNCs, "
+          f"{emu.plant.steps} plant periods", file=sys.stderr)
+    return EXIT_OK
+
+
+def cmd_run(args: argparse.Namespace) -> int:
+    from sea_hil.runtime.bus import open_bus
+    from sea_hil.runtime.controller import ControllerNode, RunOptions
+    from sea_hil.runtime.session import (
+        open_recorder,
+        run_summary,
+        status_printer,
+        stop_on_signals,
+    )
+
+    cfg = resolve_config(args)
+    if args.trajectory:
+        cfg = apply_trajectory(cfg, args.trajectory)
+    spec = bus_spec(args, cfg)
+    path = log_path(args, "run")
+    bus = open_bus(spec)
+    sink = open_recorder(path, cfg, sys.argv, spec, args.config or ())
+    try:
+        node = ControllerNode(cfg, bus, RunOptions(
+            lockstep=args.lockstep, recorder=sink if path else None,
+            realtime_scheduling=not args.no_rt,
+            status_line=None if args.json else status_printer(),
+        ))
+        with stop_on_signals(node.request_stop):
+            res = node.execute()
+    finally:
+        bus.shutdown()
+        sink.close()
+    if not args.json and sys.stderr.isatty():
+        print(file=sys.stderr)
+    m = run_summary(res)
+    if path is not None:
+        report_dropped(sink, path)
+        m["log"] = str(path)
+    if args.json:
+        print(to_json(m))
+    else:
+        print(f"run: {cfg.controller.kind} on {spec}, {m['mode']}, {m['cycles']} cycles, "
+              f"exit: {m['exit']}")
+        print(metrics_table(m))
+        if "timing" in m:
+            t = m["timing"]
+            print(f"  period error p50/p99/max {fmt_us(t['period_error_us'])} µs, "
+                  f"missed deadlines {t['missed_deadlines']}, {t['scheduler']}")
+        if path is not None:
+            print(f"  log: {path}")
+    if res.exit_reason == "fault":
+        return EXIT_FAULT
+    if res.exit_reason == "interrupted":
+        return EXIT_INTERRUPTED
+    return EXIT_OK
+
+
+def fmt_us(s: dict[str, Any]) -> str:
+    return "/".join("—" if s[k] is None else f"{s[k]:.0f}" for k in ("p50", "p99", "max"))
+
+
+def apply_trajectory(cfg: Config, text: str) -> Config:
+    """``step:DEG``, ``ramp[:DEG[:DPS]]``, ``sine[:AMPL_DEG[:HZ]]`` or a CSV file."""
+    kind, _, rest = text.partition(":")
+    parts = [p for p in rest.split(":") if p]
+    try:
+        nums = [float(p) for p in parts]
+    except ValueError:
+        raise UsageError(f"--trajectory {text!r}: expected step:DEG, ramp[:DEG[:DPS]], "
+                         f"sine[:AMPL[:HZ]] or a CSV file") from None
+    src = "--trajectory"
+    if kind == "step" and len(nums) == 1:
+        return override(cfg, src, **{"scenario.trajectory": "step", "scenario.target_deg": nums[0]})
+    if kind == "ramp" and len(nums) <= 2:
+        keys: dict[str, Any] = {"scenario.trajectory": "ramp"}
+        if nums:
+            keys["scenario.target_deg"] = nums[0]
+        if len(nums) > 1:
+            keys["scenario.ramp_speed_dps"] = nums[1]
+        return override(cfg, src, **keys)
+    if kind == "sine" and len(nums) <= 2:
+        keys = {"scenario.trajectory": "sine"}
+        if nums:
+            keys["scenario.target_deg"] = nums[0]
+        if len(nums) > 1:
+            keys["scenario.sine_frequency_hz"] = nums[1]
+        return override(cfg, src, **keys)
+    if Path(text).is_file():
+        from sea_hil.trajectory import from_csv
+
+        from_csv(text)  # validate now: nothing starts on a bad file
+        return override(cfg, src, **{"scenario.trajectory": "file", "scenario.file": text})
+    raise UsageError(f"--trajectory {text!r}: expected step:DEG, ramp[:DEG[:DPS]], "
+                     f"sine[:AMPL[:HZ]] or an existing CSV file (t_s,q_d_deg)")
+
+
+def cmd_demo(args: argparse.Namespace) -> int:
+    from sea_hil.runtime.session import open_recorder, run_in_process, run_summary
+
+    cfg = resolve_config(args)
+    base = log_path(args, "demo")
+    rows: list[dict[str, Any]] = []
+    logs: list[Path] = []
+    for kind in CONTROLLERS:
+        for load in COMPARE_LOADS_KG:
+            c = override(cfg, "demo", **{"controller.kind": kind, "plant.load_kg": load})
+            path = None if base is None else base.with_name(f"{base.stem}-{kind}-{load:g}kg.mcap")
+            sink = open_recorder(path, c, sys.argv, None, args.config or ())
+            try:
+                res, _ = run_in_process(c, f"sea-demo-{kind}-{load}",
+                                        recorder=sink if path else None)
+            finally:
+                sink.close()
+            rows.append({"controller": kind, "load_kg": load, "metrics": run_summary(res),
+                         "log": None if path is None else str(path)})
+            if path is not None:
+                logs.append(path)
+            if not args.json:
+                print(f"  {kind:<9} {load:4.2f} kg: {res.exit_reason}, {len(res.records)} cycles "
+                      f"over CAN (virtual bus, lockstep)", file=sys.stderr)
+    if args.json:
+        print(to_json(rows))
+    else:
+        print("demo: the paper's comparison over the CAN stack (CiA 402 drive + CiA 406 encoder "
+              "emulated, virtual bus, lockstep)")
+        print(compare_table(rows))
+        if logs:
+            print(f"logs: {logs[0].parent}/ ({len(logs)} files)")
+    write_demo_report(logs, base)
+    return EXIT_FAULT if any(r["metrics"]["faults"] for r in rows) else EXIT_OK
+
+
+def write_demo_report(logs: list[Path], base: Path | None) -> None:
+    """Report of the demo next to its logs (a later issue fills this in)."""
+    del logs, base
+
+
+def cmd_status(args: argparse.Namespace) -> int:
+    from sea_hil.runtime.bus import open_bus
+    from sea_hil.runtime.inspect import status
+
+    cfg = resolve_config(args)
+    spec = bus_spec(args, cfg)
+    bus = open_bus(spec)
+    try:
+        out = status(cfg, bus, args.listen)
+    finally:
+        bus.shutdown()
+    if args.json:
+        print(to_json(out))
+    else:
+        print(f"status of {spec}")
+        print("  heartbeats: " + (", ".join(f"node {n} {s}" for n, s in
+                                            out["nodes_seen"].items()) or "none"))
+        for key in ("drive", "encoder"):
+            d = out[key]
+            print(f"  {key} (node {d['node']}): " + ", ".join(
+                f"{k} {v}" for k, v in d.items() if k != "node" and v is not None))
+        for e in out["emcy"]:
+            print(f"  EMCY node {e['node']}: {e['code']} {e['name']}")
+    return EXIT_OK
+
+
+def cmd_estop(args: argparse.Namespace) -> int:
+    from sea_hil.runtime.bus import open_bus
+    from sea_hil.runtime.inspect import estop
+
+    cfg = resolve_config(args)
+    spec = bus_spec(args, cfg)
+    bus = open_bus(spec)
+    try:
+        out = estop(cfg, bus)
+    finally:
+        bus.shutdown()
+    print(to_json(out) if args.json else
+          f"estop on {spec}: quick stop {out['quick_stop']}, NMT stop sent to all nodes")
+    return EXIT_OK
 
 
 # ----------------------------------------------------------------- parser and main
@@ -142,7 +397,65 @@ def build_parser() -> argparse.ArgumentParser:
                     help="RRC against L1-RRC (and L1-RRC-GC) at 0.75, 1.5 and 2.25 kg")
     sp.add_argument("--json", action="store_true", help="print one JSON object (a list with "
                     "--compare)")
+    add_out_arg(sp, default_on=False)
     sp.set_defaults(func=cmd_sim)
+
+    ep = sub.add_parser("emulate", help="play the SEA's drive and encoder (plant emulator)",
+                        description="The plant emulator: a CiA 402 drive (node 1) and a CiA 406 "
+                        "link encoder (node 2) driven by the SEA model. Runs until Ctrl-C or "
+                        "SIGTERM.")
+    add_config_arg(ep)
+    add_bus_arg(ep)
+    add_plant_args(ep)
+    ep.add_argument("--lockstep", action="store_true",
+                    help="advance the plant exactly one period per SYNC (deterministic); "
+                    "default: integrate up to wall-clock time")
+    ep.set_defaults(func=cmd_emulate)
+
+    rp = sub.add_parser("run", help="the controller: bring up the drive, run, bring it down",
+                        description="Configure the drive and encoder over SDO, start them, enable "
+                        "the drive with zero torque, run the controller at 1 kHz, and bring the "
+                        "drive down safely at the end, on Ctrl-C and on SIGTERM.",
+                        epilog="Exit codes: 0 ok, 1 safety fault, 2 bad usage or config, "
+                        "3 bus/device error, 130 interrupted (drive brought down).")
+    add_config_arg(rp)
+    add_bus_arg(rp)
+    add_controller_args(rp)
+    rp.add_argument("--trajectory", metavar="SPEC",
+                    help="step:DEG, ramp[:DEG[:DPS]], sine[:AMPL_DEG[:HZ]] or a CSV file "
+                    "(t_s,q_d_deg); default: the scenario's step")
+    rp.add_argument("--lockstep", action="store_true",
+                    help="wait for each cycle's feedback instead of the clock (deterministic; "
+                    "needs `sea-hil emulate --lockstep`)")
+    rp.add_argument("--no-rt", action="store_true",
+                    help="do not ask for SCHED_FIFO and CPU pinning in real-time mode")
+    rp.add_argument("--json", action="store_true",
+                    help="print the metrics, timing and bus figures as one JSON object")
+    add_out_arg(rp, default_on=True)
+    rp.set_defaults(func=cmd_run)
+
+    dp = sub.add_parser("demo", help="the paper's comparison over the CAN stack, in one process",
+                        description="RRC against L1-RRC (and L1-RRC-GC) at 0.75, 1.5 and 2.25 kg, "
+                        "each run over the full CAN stack (controller, CiA 402 drive and CiA 406 "
+                        "encoder emulated on a virtual bus, lockstep). Needs no privileges.")
+    add_config_arg(dp)
+    dp.add_argument("--json", action="store_true", help="print the rows as JSON")
+    add_out_arg(dp, default_on=True)
+    dp.set_defaults(func=cmd_demo)
+
+    stp = sub.add_parser("status", help="nodes on the bus, drive state and faults, encoder")
+    add_config_arg(stp)
+    add_bus_arg(stp)
+    stp.add_argument("--listen", type=float, default=1.0, metavar="S",
+                     help="how long to listen for heartbeats (default 1 s)")
+    stp.add_argument("--json", action="store_true")
+    stp.set_defaults(func=cmd_status)
+
+    esp = sub.add_parser("estop", help="quick stop the drive and NMT-stop every node at once")
+    add_config_arg(esp)
+    add_bus_arg(esp)
+    esp.add_argument("--json", action="store_true")
+    esp.set_defaults(func=cmd_estop)
 
     cp = sub.add_parser("config", help="configuration tools")
     csub = cp.add_subparsers(dest="config_command", metavar="ACTION", required=True)

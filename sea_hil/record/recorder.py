@@ -149,7 +149,10 @@ def _library() -> str:
 class Recorder:
     """Writes an MCAP file from a background thread; ``put`` never blocks.
 
-    ``metadata`` (name → key → value, values passed through ``str``) and ``attachments``
+    ``queue_size`` bounds the records waiting for the writer (exactly with one producer
+    thread; each further producer thread may overshoot it by one record).
+
+    ``metadata`` (name → key → value, keys and values passed through ``str``) and ``attachments``
     (name, media type, bytes) are written right after the header; more can be added while
     running. Use as a context manager, or call ``close()`` (idempotent). Do not call
     ``close()`` from a signal handler: set a flag there and close after the loop.
@@ -198,7 +201,7 @@ class Recorder:
             self._writer = Writer(self._file, chunk_size=2**62, compression=compression_type)
             self._writer.start(profile="", library=_library())
             for name, data in (metadata or {}).items():
-                self._writer.add_metadata(name, {k: str(v) for k, v in data.items()})
+                self._writer.add_metadata(name, _strings(data))
             for name, media_type, blob in attachments:
                 self._writer.add_attachment(0, 0, name, media_type, bytes(blob))
             self._file.flush()
@@ -252,7 +255,7 @@ class Recorder:
         """Write a metadata record now (values passed through ``str``)."""
         with self._lock:
             self._check_open()
-            self._guarded(self._writer.add_metadata, name, {k: str(v) for k, v in data.items()})
+            self._guarded(self._writer.add_metadata, name, _strings(data))
 
     def add_attachment(self, name: str, media_type: str, data: bytes, log_time_ns: int = 0) -> None:
         """Write an attachment now (e.g. the configuration file, ``application/yaml``)."""
@@ -396,6 +399,10 @@ class Recorder:
     def _check_open(self) -> None:
         if self._closed:
             raise RecordError(f"{self.path}: the recorder is closed")
+
+
+def _strings(data: Mapping[str, object]) -> dict[str, str]:
+    return {str(k): str(v) for k, v in data.items()}
 
 
 def _is_time(value: object) -> bool:

@@ -65,7 +65,7 @@ class RunOptions:
     duration_s: float | None = None  # None: the scenario's duration
     realtime_scheduling: bool = True  # ask for SCHED_FIFO and a CPU (real time only)
     feedback_budget_ns: int = 600_000  # real time: wait this long after SYNC for TPDOs
-    on_idle: Callable[[], None] | None = None  # called while waiting (in-process emulator)
+    on_idle: Callable[[], object] | None = None  # called while waiting (in-process emulator)
     recorder: RecordSink | None = None
     status_line: Callable[[CycleRecord], None] | None = None  # every ~0.1 s
     deadline_tolerance_us: float = 1000.0  # a cycle later than this past its deadline missed
