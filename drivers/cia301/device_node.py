@@ -9,10 +9,8 @@ sends in response, so a lockstep run is deterministic and the caller does all bu
 - :meth:`EmulatedNode.tick` produces the heartbeat (0x1017) and detects consumer timeouts.
 - :meth:`EmulatedNode.inject_fault` raises an error (EMCY) for fault-injection tests.
 
-PDOs are fixed: the EDS mapping is the only one accepted. A master may still rewrite it with
-the CiA 301 procedure (invalidate via COB-ID bit 31, sub 0 = 0, entries, sub 0 = n, validate)
-as long as the result is that mapping; other values are refused with an SDO abort. PDOs are
-sent and accepted only in NMT operational. A profile subclass fills the hooks
+PDOs are fixed: the EDS mapping is the only one accepted (rules in :mod:`pdo_config`). PDOs
+are sent and accepted only in NMT operational. A profile subclass fills the hooks
 ``_sample`` (TPDO values at SYNC), ``_latch`` (an RPDO arrived), ``_apply_sync`` and the
 optional reaction hooks.
 """
@@ -38,7 +36,8 @@ from drivers.cia301.nmt import (
     make_heartbeat,
 )
 from drivers.cia301.object_store import ObjectStore, Value
-from drivers.cia301.pdo_map import COB_ID_INVALID, MAPPING_OFFSET, PdoLayout, pdo_layouts
+from drivers.cia301.pdo_config import PdoConfig
+from drivers.cia301.pdo_map import PdoLayout, pdo_layouts
 from drivers.cia301.rx_stats import RxStats
 from drivers.cia301.sdo_codec import AbortCode, SdoAborted
 from drivers.cia301.sdo_server import SdoServer
@@ -66,8 +65,7 @@ class EmulatedNode(ABC):
         layouts = pdo_layouts(od)
         self.rpdos = tuple(layout for layout in layouts if not layout.is_tpdo)
         self.tpdos = tuple(layout for layout in layouts if layout.is_tpdo)
-        self._by_comm: dict[int, PdoLayout] = {layout.comm_index: layout for layout in layouts}
-        self._valid: dict[int, bool] = {}
+        self.pdo_config = PdoConfig(self.store, layouts)
         self._producer = HeartbeatProducer(node_id, 0, NmtState.PRE_OPERATIONAL)
         self._consumers: dict[int, HeartbeatMonitor] = {}
         self._errors: list[int] = []
@@ -145,7 +143,7 @@ class EmulatedNode(ABC):
 
     def pdo_valid(self, layout: PdoLayout) -> bool:
         """True if ``layout`` is currently enabled (COB-ID valid, mapping set)."""
-        return self._valid.get(layout.comm_index, False)
+        return self.pdo_config.valid(layout)
 
     # --- hooks --------------------------------------------------------------------------------
 
@@ -204,11 +202,6 @@ class EmulatedNode(ABC):
         register = self._update_error_objects()
         if not self._errors:
             self._emit_emcy(EmcyFrame(ErrorCode.NO_ERROR, register))
-
-    def _clear_all_errors(self) -> None:
-        if self._errors:
-            self._errors.clear()
-            self._emit_emcy(EmcyFrame(ErrorCode.NO_ERROR, self._update_error_objects()))
 
     def _record_history(self, error_code: int) -> None:
         if (ERROR_HISTORY, 1) not in self.store:
@@ -358,8 +351,7 @@ class EmulatedNode(ABC):
             self.store.reset(0x1000, 0x1FFF)
             self._update_error_objects()
         self.sdo.reset()
-        for comm_index in self._by_comm:
-            self._valid[comm_index] = self._compute_valid(self._by_comm[comm_index])
+        self.pdo_config.reload()
         self._load_consumers()
         self._outbox.append(make_heartbeat(self.node_id, NmtState.BOOT_UP))
         self._set_nmt(NmtState.PRE_OPERATIONAL)
@@ -379,46 +371,10 @@ class EmulatedNode(ABC):
                 if (ERROR_HISTORY, sub) not in self.store:
                     break
                 self.store.set(ERROR_HISTORY, sub, 0)
-        elif index in self._by_comm:
-            self._write_pdo_comm(self._by_comm[index], subindex, value)
-        elif index - MAPPING_OFFSET in self._by_comm:
-            self._write_pdo_mapping(self._by_comm[index - MAPPING_OFFSET], subindex, value)
+        elif self.pdo_config.layout_of(index) is not None:
+            self.pdo_config.on_write(index, subindex, value)
         else:
             self._on_object_write(index, subindex, value)
-
-    def _compute_valid(self, layout: PdoLayout) -> bool:
-        cob = self.store.get_int(layout.comm_index, 1)
-        count = self.store.get_int(layout.map_index, 0)
-        return not cob & COB_ID_INVALID and count == len(layout.objects)
-
-    def _write_pdo_comm(self, layout: PdoLayout, subindex: int, value: Value) -> None:
-        if subindex == 1 and isinstance(value, int):
-            if value & 0x7FF != layout.cob_id or value & 0x2000_0000:
-                raise SdoAborted(AbortCode.INVALID_VALUE, layout.comm_index, 1)
-            if not value & COB_ID_INVALID and not self._mapping_matches(layout):
-                raise SdoAborted(AbortCode.PARAMETER_INCOMPATIBLE, layout.comm_index, 1)
-        self._valid[layout.comm_index] = self._compute_valid(layout)
-
-    def _mapping_matches(self, layout: PdoLayout) -> bool:
-        count = self.store.get_int(layout.map_index, 0)
-        stored = tuple(self.store.get_int(layout.map_index, s) for s in range(1, count + 1))
-        return stored == layout.entries
-
-    def _write_pdo_mapping(self, layout: PdoLayout, subindex: int, value: Value) -> None:
-        was_valid = self.pdo_valid(layout)
-        if subindex == 0:
-            count = value if isinstance(value, int) else -1
-            if was_valid and count != len(layout.objects):
-                raise SdoAborted(AbortCode.DEVICE_STATE, layout.map_index, 0)
-            if count > len(layout.objects):
-                raise SdoAborted(AbortCode.PDO_LENGTH_EXCEEDED, layout.map_index, 0)
-            if count and not self._mapping_matches(layout):
-                raise SdoAborted(AbortCode.CANNOT_MAP, layout.map_index, 0)
-        else:
-            expected = layout.entries[subindex - 1] if subindex <= len(layout.entries) else None
-            if self.store.get_int(layout.map_index, 0) != 0 and value != expected:
-                raise SdoAborted(AbortCode.DEVICE_STATE, layout.map_index, subindex)
-        self._valid[layout.comm_index] = self._compute_valid(layout)
 
     def _load_consumers(self) -> None:
         consumers: dict[int, HeartbeatMonitor] = {}

@@ -239,7 +239,7 @@ class ControllerNode:
             node,
             od,
             timeout_s=self.cfg.can.sdo_timeout_s,
-            on_idle=self.opt.on_idle,
+            on_idle=self._idle,
             on_other=self._dispatch,
         )
 
