@@ -104,7 +104,7 @@ def simulate(cfg: Config, on_cycle: Callable[[CycleRecord], None] | None = None)
             k,
             quantise(s.q_rad, n_link),
             quantise(s.theta_rad, n_motor),
-            s.current_permille,
+            float(round(s.current_permille)),  # the drive reports whole ‰
             healthy,
         )
         result.records.append(rec)

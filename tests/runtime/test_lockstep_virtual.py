@@ -1,0 +1,129 @@
+"""The full CAN stack in one process (virtual bus, lockstep) against ``sim`` and the protocol."""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Callable
+
+import pytest
+
+from drivers.cia301.error_codes import ErrorCode
+from drivers.cia301.nmt import NmtState
+from drivers.cia402 import DriveState
+from sea_hil.runtime.emulator import EmulatorNode
+from sea_hil.safety.watchdog import FaultReason
+from sea_hil.sim import simulate
+
+from .conftest import Pair, config
+
+
+def assert_current_within_limit(records: list, limit: float) -> None:  # type: ignore[type-arg]
+    for r in records:
+        assert abs(r.safe.current_permille) <= limit, f"cycle {r.cycle}: {r.safe.current_permille}"
+
+
+@pytest.mark.parametrize("kind", ["rrc", "l1rrc", "l1rrc-gc"])
+@pytest.mark.parametrize("load_kg", [0.75, 1.5, 2.25])
+def test_can_run_reproduces_sim_bit_for_bit(
+    make_pair: Callable[..., Pair], kind: str, load_kg: float
+) -> None:
+    cfg = config(**{"controller.kind": kind, "plant.load_kg": load_kg,
+                    "scenario.duration_s": 1.0})
+    pair = make_pair(cfg)
+    res = pair.node.execute()
+    expected = simulate(cfg).records
+    assert res.exit_reason == "completed" and res.fault is None
+    assert len(res.records) == len(expected) == 1000
+    # every observation, estimate and command, bit for bit (repr: exact floats, NaN == NaN)
+    assert repr(res.records) == repr(expected)
+    assert_current_within_limit(res.records, cfg.safety.current_limit_permille)
+    # brought down: zero torque, disabled, NMT stopped
+    assert pair.emu.drive.state is DriveState.SWITCH_ON_DISABLED
+    assert pair.emu.drive.nmt_state is NmtState.STOPPED
+    assert pair.emu.encoder.nmt_state is NmtState.STOPPED
+    assert pair.emu.plant.command_permille == 0.0
+
+
+def test_emulator_lost_latches_stale_feedback_within_three_cycles(
+    make_pair: Callable[..., Pair],
+) -> None:
+    cfg = config(**{"can.feedback_timeout_s": 0.02, "scenario.duration_s": 1.0})
+    def pump_until_dead(emu: EmulatorNode) -> None:
+        if emu.stats.syncs < 300:
+            emu.pump()
+
+    pair = make_pair(cfg, on_idle=pump_until_dead)
+    res = pair.node.execute()
+    assert res.exit_reason == "fault"
+    assert res.fault is not None and res.fault.reason is FaultReason.STALE_FEEDBACK
+    stale = [r.cycle for r in res.records if not r.fresh]
+    first_stale = stale[0]
+    tripped = next(r.cycle for r in res.records if r.safe.quick_stop)
+    assert tripped - first_stale <= 2  # latched on the third stale cycle
+    assert all(r.safe.current_permille == 0.0 for r in res.records if r.cycle >= tripped)
+    assert_current_within_limit(res.records, cfg.safety.current_limit_permille)
+
+
+def test_injected_drive_fault_latches_with_its_name(make_pair: Callable[..., Pair]) -> None:
+    cfg = config(**{"scenario.duration_s": 1.0})
+
+    def inject(emu: EmulatorNode) -> None:
+        if emu.stats.syncs == 400:
+            emu._send(emu.drive.inject_fault(int(ErrorCode.CONTINUOUS_OVER_CURRENT)))
+
+    pair = make_pair(cfg)
+    pair.emu.on_sync = inject
+    res = pair.node.execute()
+    assert res.exit_reason == "fault"
+    assert res.fault is not None and res.fault.reason is FaultReason.DRIVE_FAULT
+    assert "over current" in res.fault.detail.lower()
+    assert_current_within_limit(res.records, cfg.safety.current_limit_permille)
+
+
+def test_operator_stop_brings_the_drive_down(make_pair: Callable[..., Pair]) -> None:
+    cfg = config(**{"scenario.duration_s": 2.0})
+    pair = make_pair(cfg)
+    node = pair.node
+
+    def stop_half_way(emu: EmulatorNode) -> None:
+        if emu.stats.syncs == 500:
+            node.request_stop("SIGINT")
+
+    pair.emu.on_sync = stop_half_way
+    res = node.execute()
+    assert res.exit_reason == "interrupted"
+    assert 400 < len(res.records) < 600
+    assert pair.emu.drive.state is DriveState.SWITCH_ON_DISABLED
+    assert pair.emu.drive.nmt_state is NmtState.STOPPED
+
+
+def test_controller_heartbeat_loss_quick_stops_the_drive(make_pair: Callable[..., Pair]) -> None:
+    """After the controller dies, the drive sends EMCY 0x8130 and quick-stops in time."""
+    clock = {"t": 0}
+    cfg = config(**{"scenario.duration_s": 0.3})
+    pair = make_pair(cfg, wall_ns=lambda: clock["t"])
+    sent: list = []  # type: ignore[type-arg]
+
+    def pump(emu: EmulatorNode) -> None:
+        clock["t"] += 1_000_000  # 1 ms of emulator wall time per controller wait
+        emu.pump()
+
+    pair.node.opt = pair.node.opt.__class__(lockstep=True, on_idle=lambda: pump(pair.emu))
+    pair.node.bring_up()
+    pair.node.run()  # no bring-down: the controller "dies" with the drive enabled
+    assert pair.emu.drive.state is DriveState.OPERATION_ENABLED
+    emu = pair.emu
+    orig_send = emu._send
+    emu._send = lambda frames: (sent.extend(frames), orig_send(frames))  # type: ignore[method-assign]
+    timeout_ms = cfg.can.heartbeat_timeout_ms
+    t_dead = clock["t"]
+    while emu.drive.state is DriveState.OPERATION_ENABLED and clock["t"] - t_dead < 2e9:
+        clock["t"] += 1_000_000
+        emu.tick()
+    lost_after_ms = (clock["t"] - t_dead) / 1e6
+    assert emu.drive.state is DriveState.QUICK_STOP_ACTIVE
+    assert lost_after_ms <= timeout_ms + 1
+    emcy = [m for m in sent if m.arbitration_id == 0x80 + cfg.can.drive_node]
+    assert emcy and int.from_bytes(emcy[0].data[0:2], "little") == 0x8130
+    assert emu.plant.command_permille == 0.0
+    assert not math.isnan(lost_after_ms)
