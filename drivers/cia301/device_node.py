@@ -91,7 +91,7 @@ class EmulatedNode(ABC):
     def power_off(self) -> None:
         """Cut power: the node goes silent until the next :meth:`boot`."""
         self.powered = False
-        self.nmt_state = NmtState.BOOT_UP
+        self._set_nmt(NmtState.BOOT_UP)
 
     def receive(self, msg: can.Message, t_ns: int) -> list[can.Message]:
         """Handle one frame received at ``t_ns``; returns the frames to send. Never raises."""
@@ -378,9 +378,8 @@ class EmulatedNode(ABC):
 
     def _load_consumers(self) -> None:
         consumers: dict[int, HeartbeatMonitor] = {}
-        count = self.store.get_int(CONSUMER_HEARTBEAT, 0) if (
-            (CONSUMER_HEARTBEAT, 0) in self.store
-        ) else 0
+        has_consumer = (CONSUMER_HEARTBEAT, 0) in self.store
+        count = self.store.get_int(CONSUMER_HEARTBEAT, 0) if has_consumer else 0
         for sub in range(1, count + 1):
             entry = self.store.get_int(CONSUMER_HEARTBEAT, sub)
             node, time_ms = (entry >> 16) & 0xFF, entry & 0xFFFF
@@ -390,3 +389,4 @@ class EmulatedNode(ABC):
                 raise SdoAborted(AbortCode.PARAMETER_INCOMPATIBLE, CONSUMER_HEARTBEAT, sub)
             consumers[node] = HeartbeatMonitor(node, time_ms * MS)
         self._consumers = consumers
+        self._clear_error(ErrorCode.HEARTBEAT)  # new monitors start again at a first heartbeat

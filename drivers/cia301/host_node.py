@@ -90,6 +90,10 @@ class HostNode(ABC):
     def _on_tpdo(self, slot: int, values: tuple[int, ...], t_ns: int) -> None:
         """Decoded values of TPDO ``slot`` (index into :attr:`tpdos`), in mapping order."""
 
+    def _on_boot_up(self, t_ns: int) -> None:
+        """The node rebooted (boot-up message): what was known about it is void."""
+        return None  # default: nothing profile-specific to forget
+
     # --- routing ------------------------------------------------------------------------------
 
     def _dispatch(self, msg: can.Message, t_ns: int) -> None:
@@ -132,6 +136,7 @@ class HostNode(ABC):
         if state is NmtState.BOOT_UP:
             self.boot_ups += 1
             self.nmt_state = NmtState.PRE_OPERATIONAL  # boot-up ends in pre-operational
+            self._on_boot_up(t_ns)
         else:
             self.nmt_state = state
         self.heartbeat.on_heartbeat(state, t_ns)

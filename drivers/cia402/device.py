@@ -95,7 +95,7 @@ class EmulatedDrive(EmulatedNode):
     def _on_nmt_change(self, old: NmtState, new: NmtState) -> None:
         if new is not NmtState.OPERATIONAL:
             self._latched = None
-        self._publish()
+        self._publish()  # torque 0 unless operational (also when powered off)
 
     def _latch(self, slot: int, values: tuple[int, ...]) -> None:
         controlword, torque = values

@@ -132,6 +132,9 @@ class DriveHost(HostNode):
         """Drive state from the latest statusword (UNKNOWN before the first TPDO1)."""
         return self._state
 
+    def _on_boot_up(self, t_ns: int) -> None:
+        self._statusword, self._state = 0, DriveState.UNKNOWN
+
     def _on_tpdo(self, slot: int, values: tuple[int, ...], t_ns: int) -> None:
         if slot == 0:
             self._statusword, self._current, self._position = values
