@@ -131,9 +131,9 @@ def test_python_can_decodes_raw_socket_frames(rx: can.BusABC, raw: socket.socket
 
 
 def _candump_text(arb: int, ext: bool, data: bytes) -> str:
-    return f"{IFACE} {arb:08X}#{data.hex().upper()}" if ext else (
-        f"{IFACE} {arb:03X}#{data.hex().upper()}"
-    )
+    """A frame as `candump -L` prints it after the timestamp: 3 hex digits, or 8 if extended."""
+    width = 8 if ext else 3
+    return f"{IFACE} {arb:0{width}X}#{data.hex().upper()}"
 
 
 def test_candump_sees_python_can_frames(tx: can.BusABC) -> None:
@@ -141,9 +141,7 @@ def test_candump_sees_python_can_frames(tx: can.BusABC) -> None:
     candump = shutil.which("candump")
     if candump is None:
         pytest.skip("candump not found (Debian package can-utils)")
-    proc = subprocess.Popen(
-        [candump, "-L", IFACE], stdout=subprocess.PIPE, stderr=subprocess.PIPE
-    )
+    proc = subprocess.Popen([candump, "-L", IFACE], stdout=subprocess.PIPE, stderr=subprocess.PIPE)
     assert proc.stdout is not None
     fd = proc.stdout.fileno()
     buf = b""
