@@ -48,12 +48,33 @@ mkdir -p /res /newroot
 mount -t 9p -o "$P9OPTS" results /res || fail "cannot mount the results export (9p/virtio missing?)"
 [ -f /res/config ] || fail "no /res/config"
 # shellcheck source=/dev/null
-. /res/config    # VCAN_IFACES, INTERACTIVE, RW_MOUNTS ("tag path" lines), P9CACHE
+. /res/config    # VCAN_IFACES, INTERACTIVE, OUT_TTY, ERR_TTY, MERGE, P9CACHE,
+                 # RW_MOUNTS ("tag path" lines), KEEP_TMP (path lines)
 
 mount -t 9p -o "$P9OPTS,ro,cache=${P9CACHE:-loose}" hostroot /newroot \
     || fail "cannot mount the host root export"
 
+# Host directories under /tmp that must stay visible (a checkout or venv there): set them
+# aside, put a fresh tmpfs on /tmp, and bind them back at their paths (still read-only).
+echo "${KEEP_TMP:-}" | {
+    k=0
+    while read -r path; do
+        [ -n "$path" ] || continue
+        k=$((k + 1))
+        mkdir -p "/keep/$k"
+        mount -o bind "/newroot$path" "/keep/$k" || fail "cannot keep $path"
+    done
+}
 mount -t tmpfs -o mode=1777 tmpfs /newroot/tmp || fail "cannot mount /tmp"
+echo "${KEEP_TMP:-}" | {
+    k=0
+    while read -r path; do
+        [ -n "$path" ] || continue
+        k=$((k + 1))
+        mkdir -p "/newroot$path"
+        mount -o move "/keep/$k" "/newroot$path" || fail "cannot restore $path"
+    done
+}
 mkdir -p /newroot/tmp/.vcan-vm
 mount -o bind /res /newroot/tmp/.vcan-vm || fail "cannot bind the results export"
 mount -t proc proc /newroot/proc || fail "cannot mount /proc"
@@ -66,6 +87,7 @@ mount -t tmpfs -o mode=1777 tmpfs /newroot/dev/shm
 
 echo "${RW_MOUNTS:-}" | while read -r tag path; do
     [ -n "$tag" ] || continue
+    mkdir -p "/newroot$path" 2>/dev/null   # only possible (and needed) under /tmp
     mount -t 9p -o "$P9OPTS" "$tag" "/newroot$path" || fail "cannot mount writable $path"
 done
 
