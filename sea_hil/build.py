@@ -67,10 +67,14 @@ def make_model(cfg: Config) -> SeaModel:
     return model
 
 
-def make_guard(cfg: Config) -> Guard:
+def make_guard(cfg: Config, realtime: bool = False) -> Guard:
+    """The safety guard; ``realtime`` judges stale feedback by time rather than by cycles."""
     s = cfg.safety
+    stale = s.stale_feedback_cycles
+    if realtime:
+        stale = max(stale, math.ceil(s.realtime_stale_feedback_ms * 1e-3 / cfg.controller.period_s))
     limits = WatchdogLimits(
-        stale_feedback_cycles=s.stale_feedback_cycles,
+        stale_feedback_cycles=stale,
         overrun_streak_cycles=s.overrun_streak_cycles,
         max_deflection_rad=math.radians(s.max_deflection_deg),
         link_min_rad=math.radians(s.link_min_deg),

@@ -167,7 +167,7 @@ def compare_runs(cfg: Config) -> list[dict[str, Any]]:
 
 
 def report_dropped(sink: Any, path: Path) -> None:
-    st = sink.stats()
+    st = sink.stats
     if st.dropped:
         print(f"sea-hil: warning: {st.dropped} log records dropped (queue full) in {path}",
               file=sys.stderr)
@@ -485,7 +485,10 @@ def main(argv: Sequence[str] | None = None) -> int:
         return EXIT_USAGE
     except KeyboardInterrupt:
         print("sea-hil: interrupted", file=sys.stderr)
-        return 130
+        return EXIT_INTERRUPTED
+    except BrokenPipeError:  # e.g. `sea-hil sim --json | head`
+        sys.stderr.close()
+        return EXIT_OK
 
 
 if __name__ == "__main__":

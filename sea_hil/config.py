@@ -100,7 +100,12 @@ class SafetyConfig:
     i2t_continuous_permille: float = _f(1000.0, **POSITIVE)  # thermally sustainable current
     i2t_time_constant_s: float = _f(30.0, **POSITIVE)  # motor winding thermal time constant
     i2t_derated_permille: float = _f(1000.0, **POSITIVE)  # limit once the i²t budget is spent
-    stale_feedback_cycles: int = _f(3, lo=1, hi=1000)
+    stale_feedback_cycles: int = _f(3, lo=1, hi=1000)  # lockstep (and sim): cycles
+    # Real time: a process stall of a few ms (seen here: up to 6 ms) must not read as a lost
+    # device, so staleness is judged over this time instead; a lost device also stops its
+    # heartbeat, which the heartbeat consumer detects on its own.
+    realtime_stale_feedback_ms: float = _f(50.0, **POSITIVE)
+    deadline_tolerance_us: float = _f(10_000.0, **POSITIVE)  # later than this: a miss
     overrun_streak_cycles: int = _f(20, lo=1, hi=100000)
     max_deflection_deg: float = _f(30.0, **POSITIVE)  # |θ − q|
     link_min_deg: float = -200.0

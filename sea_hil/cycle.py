@@ -127,9 +127,14 @@ class ControlCycle:
         theta_rad: float,
         current_permille: float,
         health: Health = HEALTHY,
+        t_ns: int | None = None,
     ) -> CycleRecord:
-        """Cycle k at t = k·period; stale feedback (``health.fresh`` False) holds the last one."""
-        t_ns = k * self.period_ns
+        """Cycle k, sampled at ``t_ns`` (real time: the SYNC's time; None: exactly k·period).
+
+        Stale feedback (``health.fresh`` False) holds the last sample.
+        """
+        if t_ns is None:
+            t_ns = k * self.period_ns  # lockstep and sim: exact sample times
         if health.fresh:
             self._held = (q_rad, theta_rad)
         else:

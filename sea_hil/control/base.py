@@ -55,6 +55,8 @@ class Controller(ABC):
         self._dob = DisturbanceObserver(
             plant.motor_inertia_kg_m2, timing.dob_bandwidth_rad_s, timing.period_s
         )
+        self._period_ns = round(timing.period_s * 1e9)
+        self._prev_t_ns: int | None = None
         self._torque_history: deque[float] = deque(
             [0.0] * timing.actuation_delay_cycles, maxlen=timing.actuation_delay_cycles or None
         )
@@ -65,14 +67,22 @@ class Controller(ABC):
         self._dq.reset()
         self._dtheta.reset()
         self._dob.reset()
+        self._prev_t_ns = None
         n = self.timing.actuation_delay_cycles
         self._torque_history = deque([0.0] * n, maxlen=n or None)
         self._reset_law()
 
     def step(self, obs: Observation) -> Command:
         """One control period: observation at sample k → motor torque command (N·m)."""
-        dq = self._dq.update(obs.q_rad)
-        dtheta = self._dtheta.update(obs.theta_rad)
+        if obs.fresh or self._prev_t_ns is None:
+            dt_s = None
+            if self._prev_t_ns is not None and obs.t_ns - self._prev_t_ns != self._period_ns:
+                dt_s = max(obs.t_ns - self._prev_t_ns, 1) * 1e-9  # a late or early sample
+            self._prev_t_ns = obs.t_ns
+            dq = self._dq.update(obs.q_rad, dt_s)
+            dtheta = self._dtheta.update(obs.theta_rad, dt_s)
+        else:  # no new sample: keep the speed estimates, and the time of the last sample
+            dq, dtheta = self._last.dq_rad_s, self._last.dtheta_rad_s
         # The speed sample covers [k−1, k]; the torque that acted then was sent
         # actuation_delay_cycles before the last one.
         if self._torque_history.maxlen:

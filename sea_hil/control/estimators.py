@@ -23,9 +23,18 @@ class BackwardDifference:
         self._prev = None
         self._v = 0.0
 
-    def update(self, position: float) -> float:
-        """Feed the position of this sample (rad); returns the speed estimate (rad/s)."""
-        raw = 0.0 if self._prev is None else (position - self._prev) * self._inv_T
+    def update(self, position: float, dt_s: float | None = None) -> float:
+        """Feed the position of this sample (rad); returns the speed estimate (rad/s).
+
+        ``dt_s``: the time since the previous sample when it is not the nominal period
+        (real time on a jittery host); None uses the period.
+        """
+        if self._prev is None:
+            raw = 0.0
+        elif dt_s is None:
+            raw = (position - self._prev) * self._inv_T
+        else:
+            raw = (position - self._prev) / dt_s
         self._prev = position
         self._v = self._a * self._v + (1.0 - self._a) * raw
         return self._v

@@ -117,14 +117,24 @@ class SeaModel:
             motor -= self._tc * math.tanh(dth / self._eps)
         return dq, link * self._inv_Ja, dth, motor * self._inv_Jm, self._wc * (i_cmd - i)
 
-    def step(self, current_cmd_permille: float) -> SeaState:
-        """Advance one control period with the current command held; returns the new state."""
+    def step(self, current_cmd_permille: float, duration_s: float | None = None) -> SeaState:
+        """Advance one control period (or ``duration_s``) with the current command held.
+
+        A duration other than the period is split into RK4 steps no longer than the
+        period's substep (used by the real-time emulator to integrate up to wall-clock time).
+        """
         s = self.state
         q, dq, th, dth, i = s.q_rad, s.dq_rad_s, s.theta_rad, s.dtheta_rad_s, s.current_permille
-        h = self._h
+        if duration_s is None:
+            h, n = self._h, self.substeps
+        else:
+            if duration_s <= 0.0:
+                return s
+            n = max(1, math.ceil(duration_s / self._h - 1e-9))
+            h = duration_s / n
         f = self._deriv
         u = current_cmd_permille
-        for _ in range(self.substeps):
+        for _ in range(n):
             k1 = f(q, dq, th, dth, i, u)
             k2 = f(
                 q + 0.5 * h * k1[0],

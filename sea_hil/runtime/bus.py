@@ -44,9 +44,9 @@ def parse_bus(text: str, bitrate: int = 1_000_000) -> BusSpec:
             f"--bus {text!r}: unknown interface {interface!r}; expected INTERFACE:CHANNEL with "
             f"INTERFACE one of {', '.join(valid)} (e.g. socketcan:can0, virtual:sea)"
         )
-    if not channel and interface == "udp_multicast":
+    if not channel.strip() and interface == "udp_multicast":
         channel = MULTICAST_GROUP
-    if not sep or not channel.strip():
+    if not channel.strip():
         raise UsageError(
             f"--bus {text!r}: missing channel; expected INTERFACE:CHANNEL, "
             f"e.g. {interface}:{'can0' if interface == 'socketcan' else 'sea'}"

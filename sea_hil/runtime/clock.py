@@ -21,7 +21,8 @@ class LockstepClock:
         self.period_ns = period_ns
         self._now = 0
 
-    def start(self) -> None:
+    def start(self, t0_monotonic_ns: int | None = None) -> None:
+        del t0_monotonic_ns
         self._now = 0
 
     def now_ns(self) -> int:
@@ -43,8 +44,9 @@ class RealTimeClock:
         self.spin_ns = spin_ns
         self._t0 = 0
 
-    def start(self) -> None:
-        self._t0 = time.monotonic_ns()
+    def start(self, t0_monotonic_ns: int | None = None) -> None:
+        """Cycle 0 is due at ``t0_monotonic_ns`` (default: now)."""
+        self._t0 = time.monotonic_ns() if t0_monotonic_ns is None else t0_monotonic_ns
 
     def now_ns(self) -> int:
         """ns since ``start()``."""

@@ -68,7 +68,8 @@ class RunOptions:
     on_idle: Callable[[], object] | None = None  # called while waiting (in-process emulator)
     recorder: RecordSink | None = None
     status_line: Callable[[CycleRecord], None] | None = None  # every ~0.1 s
-    deadline_tolerance_us: float = 1000.0  # a cycle later than this past its deadline missed
+    deadline_tolerance_us: float | None = None  # None: safety.deadline_tolerance_us
+    wall_ns: Callable[[], int] = time.monotonic_ns  # supervision clock (tests: a fake one)
 
 
 @dataclass(frozen=True, slots=True)
@@ -122,7 +123,7 @@ class ControllerNode:
         )
         self.cycle = ControlCycle(
             build.make_controller(cfg),
-            build.make_guard(cfg),
+            build.make_guard(cfg, realtime=not options.lockstep),
             reference(cfg.scenario),
             self.period_ns,
             cfg.plant.spring_stiffness_nm_per_rad,
@@ -131,9 +132,16 @@ class ControllerNode:
             LockstepClock(self.period_ns) if options.lockstep else RealTimeClock(self.period_ns)
         )
         self.result = RunResult(cfg, options.lockstep, bus=BusStats(cfg.bus.bitrate))
-        self.result.timing.tolerance_us = options.deadline_tolerance_us
+        self.tolerance_us = (
+            cfg.safety.deadline_tolerance_us
+            if options.deadline_tolerance_us is None
+            else options.deadline_tolerance_us
+        )
+        self.result.timing.tolerance_us = self.tolerance_us
         self._stop: str | None = None
-        self._t0_wall = time.monotonic_ns()
+        self._last_sync_ns = 0  # wall time of the last SYNC sent
+        self._last_sync_ns_at_start = 0
+        self._t0_wall = options.wall_ns()
         self._channels = add_sea_channels(options.recorder) if options.recorder else None
         self._log_frames = options.recorder is not None
 
@@ -144,7 +152,8 @@ class ControllerNode:
 
     # --- I/O helpers ------------------------------------------------------------------------
     def wall_ns(self) -> int:
-        return time.monotonic_ns() - self._t0_wall
+        """Wall time since the node was made, ns (heartbeats, timeouts, frame times)."""
+        return self.opt.wall_ns() - self._t0_wall
 
     def _send(self, msg: can.Message) -> bool:
         """Send with a few retries (e.g. ENOBUFS); a persistent failure is counted, not raised."""
@@ -175,17 +184,17 @@ class ControllerNode:
 
     def _put_frame(self, msg: can.Message, is_rx: bool) -> None:
         assert self._channels is not None and self.opt.recorder is not None
-        t = self.clock.now_ns() if self.opt.lockstep else self.wall_ns()
+        t = max(0, self.clock.now_ns() if self.opt.lockstep else self.wall_ns())
         self.opt.recorder.put(
             self._channels.frames,
-            max(t, 0),
+            t,
             CanFrame(t, msg.arbitration_id, msg.is_extended_id, msg.dlc, bytes(msg.data), is_rx),
         )
 
     def _event(self, level: LogLevel, text: str, t_ns: int | None = None) -> None:
         self.result.events.append(text)
         if self._channels is not None and self.opt.recorder is not None:
-            t = self.clock.now_ns() if t_ns is None else t_ns
+            t = max(0, self.clock.now_ns() if t_ns is None else t_ns)
             self.opt.recorder.put(self._channels.events, t, LogEvent(t, int(level), text))
 
     def _drain(self) -> None:
@@ -209,6 +218,7 @@ class ControllerNode:
         t = self.wall_ns()
         self._send_or_raise(make_sync())
         self._heartbeat()
+        self._last_sync_ns = t
         return t
 
     def _gather(self, drive_seen: int, enc_seen: int, deadline_wall_ns: int) -> bool:
@@ -258,9 +268,6 @@ class ControllerNode:
             max_current_permille=round(s.current_limit_permille),
             increments_per_rev=self.cfg.encoders.motor_increments_per_rev,
         )
-        # The drive starts watching our heartbeat at the first one it receives (CiA 301).
-        self.heartbeat.restart(self.heartbeat.period_ns)
-        self._heartbeat()
         self.result.identities["drive"] = configure_drive(
             self._sdo(c.drive_node, drive_od(c.drive_node)), drive_setup
         )
@@ -268,6 +275,9 @@ class ControllerNode:
             self._sdo(c.encoder_node, encoder_od(c.encoder_node)),
             EncoderSetup(self.cfg.encoders.link_increments_per_rev, c.heartbeat_period_ms),
         )
+        # 0x1016 is set now: a heartbeat at once starts the drive's watch over us (CiA 301)
+        self.heartbeat.restart(self.heartbeat.period_ns)
+        self._heartbeat()
         for node in (c.drive_node, c.encoder_node):
             send_nmt(self.bus, NmtCommand.START, node)
         self._event(LogLevel.INFO, "devices configured and started", 0)
@@ -331,15 +341,18 @@ class ControllerNode:
         overrun = False
         # Cycle 0 uses the feedback of the SYNC that showed the drive enabled (bring-up).
         first = True
-        clock.start()
+        self._last_sync_ns_at_start = self._last_sync_ns
+        clock.start(self._t0_wall + self._last_sync_ns)  # cycle 0 is the enabling SYNC
         wall_start = time.perf_counter()
         k = 0
         while k < n_cycles:
             if first:
-                wake_err_ns, t_sync, complete = 0, self.wall_ns(), True
+                wake_err_ns, t_sync, complete = 0, self._last_sync_ns, True
                 first = False
             else:
                 wake_err_ns = clock.wait_cycle(k)
+                if not opt.lockstep:
+                    self._drain()  # late TPDOs of the last SYNC belong to the last sample
                 d0, e0 = drive.feedback.samples, enc.feedback.samples
                 t_sync = self._sync()
                 deadline = t_sync + (fb_timeout if opt.lockstep else opt.feedback_budget_ns)
@@ -361,12 +374,14 @@ class ControllerNode:
                 encoder_heartbeat_lost=enc_hb is HeartbeatState.TIMED_OUT,
             )
             fb = drive.feedback
+            t_sample = None if opt.lockstep else t_sync - self._last_sync_ns_at_start
             rec = self.cycle.step(
                 k,
                 enc.feedback.position_rad,
                 fb.position_rad,
                 float(fb.current_actual_permille),
                 health,
+                t_sample,
             )
             if rec.safe.quick_stop and latched_at is None:
                 latched_at = k
@@ -386,7 +401,7 @@ class ControllerNode:
             compute_us = (t_done - t_fb) / 1e3
             latency_us = (t_fb - t_sync) / 1e3
             late_us = wake_err_ns / 1e3 + (t_done - t_sync) / 1e3
-            overrun = (not opt.lockstep) and late_us > opt.deadline_tolerance_us
+            overrun = (not opt.lockstep) and late_us > self.tolerance_us
             res.timing.add(wake_err_ns / 1e3, compute_us, latency_us if complete else None, overrun)
             res.records.append(rec)
             if chan is not None and rec_sink is not None:
@@ -414,9 +429,10 @@ class ControllerNode:
                 opt.status_line(rec)
             k += 1
             if not opt.lockstep:
-                # a stall: skip the deadlines already missed instead of running them back to back
+                # a stall: skip the deadlines already missed instead of running them back to
+                # back; the controller sees the real sample times, so its estimates stay right
                 behind = (clock.now_ns() // self.period_ns) - k
-                if behind > 0:
+                if behind > 1:
                     res.timing.missed_deadlines += behind
                     k += behind
             if latched_at is not None and k - latched_at >= QUICK_STOP_CYCLES:

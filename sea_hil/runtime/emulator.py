@@ -26,7 +26,6 @@ from sea_hil.runtime.plant import EmulatedSea
 
 SYNC_ID = int(FunctionCode.SYNC)  # 0x080
 POWERED = (DriveState.OPERATION_ENABLED, DriveState.QUICK_STOP_ACTIVE)
-MAX_CATCH_UP_PERIODS = 2000  # real time: never integrate more than 2 s in one go
 
 
 @dataclass
@@ -142,15 +141,12 @@ class EmulatorNode:
             self.running = True  # brake released: this SYNC's sample is the plant's t = 0
             self._t0_ns = t
             self.plant.steps = 0
+            self.plant.t_ns = 0
         if self.on_sync is not None:
             self.on_sync(self)
 
     def _catch_up(self, t: int) -> None:
-        due = (t - self._t0_ns) // self.period_ns
-        behind = due - self.plant.steps
-        if behind > 0:
-            self.plant.advance(min(behind, MAX_CATCH_UP_PERIODS))
-            self.plant.steps = max(self.plant.steps, due)
+        self.plant.advance_to(t - self._t0_ns)
 
     def _send(self, frames: list[can.Message]) -> None:
         if not frames:

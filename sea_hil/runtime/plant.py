@@ -10,12 +10,16 @@ from __future__ import annotations
 
 from sea_hil.model.sea import SeaModel, SeaState
 
+MAX_GAP_S = 2.0  # real time: never integrate more than this in one call (after a long stall)
+
 
 class EmulatedSea:
     """Adapter from the drivers' plant protocols to :class:`SeaModel`."""
 
     def __init__(self, model: SeaModel) -> None:
         self.model = model
+        self.period_ns = round(model.period_s * 1e9)
+        self.t_ns = 0  # plant time since its t = 0 (real time)
         self.initial: SeaState = model.state
         self.command_permille = 0.0  # what the drive asks of the current loop
         self.steps = 0  # control periods integrated
@@ -48,6 +52,16 @@ class EmulatedSea:
         for _ in range(periods):
             self.model.step(self.command_permille)
         self.steps += periods
+        self.t_ns = self.steps * self.period_ns
+
+    def advance_to(self, t_ns: int) -> None:
+        """Integrate up to ``t_ns`` after the plant's t = 0 (real time; fractional periods)."""
+        self.model.external_torque_nm = self.external_torque_nm
+        gap_s = (t_ns - self.t_ns) * 1e-9
+        if gap_s > 0:
+            self.model.step(self.command_permille, min(gap_s, MAX_GAP_S))
+            self.t_ns = t_ns
+            self.steps = t_ns // self.period_ns
 
     def hold(self) -> None:
         """Brake engaged: the link stays where it is, at rest."""

@@ -10,6 +10,7 @@ import pytest
 from drivers.cia301.error_codes import ErrorCode
 from drivers.cia301.nmt import NmtState
 from drivers.cia402 import DriveState
+from sea_hil.runtime.controller import RunOptions
 from sea_hil.runtime.emulator import EmulatorNode
 from sea_hil.safety.watchdog import FaultReason
 from sea_hil.sim import simulate
@@ -108,7 +109,9 @@ def test_controller_heartbeat_loss_quick_stops_the_drive(make_pair: Callable[...
         clock["t"] += 1_000_000  # 1 ms of emulator wall time per controller wait
         emu.pump()
 
-    pair.node.opt = pair.node.opt.__class__(lockstep=True, on_idle=lambda: pump(pair.emu))
+    pair.node.opt = RunOptions(lockstep=True, on_idle=lambda: pump(pair.emu),
+                               wall_ns=lambda: clock["t"])
+    pair.node._t0_wall = 0
     pair.node.bring_up()
     pair.node.run()  # no bring-down: the controller "dies" with the drive enabled
     assert pair.emu.drive.state is DriveState.OPERATION_ENABLED
