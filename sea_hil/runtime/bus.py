@@ -36,7 +36,7 @@ def parse_bus(text: str, bitrate: int = 1_000_000) -> BusSpec:
 
     ``udp_multicast`` alone means its default group. Raises UsageError for anything else.
     """
-    interface, sep, channel = text.partition(":")
+    interface, _, channel = text.partition(":")
     interface = interface.strip()
     valid = sorted(can.interfaces.VALID_INTERFACES)
     if interface not in valid:

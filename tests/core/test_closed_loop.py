@@ -100,10 +100,10 @@ def test_runs_are_deterministic_and_never_read_the_clock(monkeypatch: pytest.Mon
     def forbidden(*_: object) -> float:
         raise AssertionError("the wall clock was read")
 
-    cfg = config(**{"controller.kind": "l1rrc-gc", "plant.load_kg": 2.25,
-                    "scenario.duration_s": 1.0})
-    for name in ("time", "monotonic", "perf_counter", "time_ns", "monotonic_ns",
-                 "perf_counter_ns"):
+    cfg = config(
+        **{"controller.kind": "l1rrc-gc", "plant.load_kg": 2.25, "scenario.duration_s": 1.0}
+    )
+    for name in ("time", "monotonic", "perf_counter", "time_ns", "monotonic_ns", "perf_counter_ns"):
         monkeypatch.setattr(time, name, forbidden)
     a = simulate(cfg)
     b = simulate(cfg)
@@ -113,8 +113,15 @@ def test_runs_are_deterministic_and_never_read_the_clock(monkeypatch: pytest.Mon
 
 
 def test_current_limit_is_respected_on_every_cycle() -> None:
-    res = simulate(config(**{"controller.kind": "rrc", "safety.current_limit_permille": 800.0,
-                             "safety.i2t_derated_permille": 800.0}))
+    res = simulate(
+        config(
+            **{
+                "controller.kind": "rrc",
+                "safety.current_limit_permille": 800.0,
+                "safety.i2t_derated_permille": 800.0,
+            }
+        )
+    )
     currents = [abs(r.safe.current_permille) for r in res.records]
     assert max(currents) <= 800.0
     assert max(currents) == pytest.approx(800.0)  # the RRC spike was clamped

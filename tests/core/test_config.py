@@ -27,10 +27,12 @@ def run_cli(capsys: pytest.CaptureFixture[str], *argv: str) -> tuple[int, str, s
         ("plant:\n  substeps: ten\n", "plant.substeps", "expected an integer"),
         ("plant:\n  link_inertia_kg_m2: -0.345\n", "plant.link_inertia_kg_m2", "must be > 0"),
         ("controller:\n  kind: pid\n", "controller.kind", "expected one of"),
-        ("controller:\n  l1: {filter_T_s: 0.01, adaptive_gain: 100}\n",
-         "controller.l1.adaptive_gain", "unstable"),
-        ("safety:\n  current_limit_permille: 5000\n", "safety.current_limit_permille",
-         "rating"),
+        (
+            "controller:\n  l1: {filter_T_s: 0.01, adaptive_gain: 100}\n",
+            "controller.l1.adaptive_gain",
+            "unstable",
+        ),
+        ("safety:\n  current_limit_permille: 5000\n", "safety.current_limit_permille", "rating"),
         ("plant: 3\n", "plant", "expected a mapping"),
     ],
 )
@@ -77,8 +79,13 @@ def test_shipped_files_load_and_paper_file_equals_defaults() -> None:
 
 
 def test_files_merge_in_order() -> None:
-    cfg = load_config([REPO / "config/sea-paper.yaml", REPO / "config/controllers/l1rrc-T20ms.yaml",
-                       REPO / "config/scenarios/load-0.75.yaml"])
+    cfg = load_config(
+        [
+            REPO / "config/sea-paper.yaml",
+            REPO / "config/controllers/l1rrc-T20ms.yaml",
+            REPO / "config/scenarios/load-0.75.yaml",
+        ]
+    )
     assert cfg.controller.l1.filter_T_s == 0.02
     assert cfg.plant.load_kg == 0.75
     assert cfg.plant.motor_inertia_kg_m2 == 0.294
@@ -94,9 +101,19 @@ def test_sim_json_has_the_documented_keys(capsys: pytest.CaptureFixture[str]) ->
     code, out, _ = run_cli(capsys, "sim", "--controller", "l1rrc", "--duration", "1.5", "--json")
     assert code == 0
     m = json.loads(out)
-    for key in ("static_error_deg", "overshoot_pct", "rise_time_s", "settling_time_s", "t50_s",
-                "peak_current_permille", "peak_link_speed_dps", "peak_contact_torque_nm",
-                "cycles", "faults", "current_limit_permille"):
+    for key in (
+        "static_error_deg",
+        "overshoot_pct",
+        "rise_time_s",
+        "settling_time_s",
+        "t50_s",
+        "peak_current_permille",
+        "peak_link_speed_dps",
+        "peak_contact_torque_nm",
+        "cycles",
+        "faults",
+        "current_limit_permille",
+    ):
         assert key in m
     assert m["cycles"] == 1500 and m["faults"] == []
 
@@ -111,8 +128,19 @@ def test_sim_compare_table(capsys: pytest.CaptureFixture[str]) -> None:
 
 
 def test_wall_options_reach_the_plant(capsys: pytest.CaptureFixture[str]) -> None:
-    code, out, _ = run_cli(capsys, "sim", "--controller", "rrc", "--wall-deg", "45",
-                           "--wall-stiffness", "100", "--duration", "1", "--json")
+    _, out, _ = run_cli(
+        capsys,
+        "sim",
+        "--controller",
+        "rrc",
+        "--wall-deg",
+        "45",
+        "--wall-stiffness",
+        "100",
+        "--duration",
+        "1",
+        "--json",
+    )
     m = json.loads(out)
     assert m["peak_contact_torque_nm"] > 1.0
 

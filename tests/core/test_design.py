@@ -68,9 +68,7 @@ def test_unmatched_path_for_link_disturbance_is_the_papers_polynomial() -> None:
     # σ22 enters q̈; H_m⁻¹H_um,2 = (s² + 4ωs + 5ω²)/ω² (the Δ term of eq. 6, over ω²)
     A_m, B_m, B_um = design.closed_loop(J_A, K_F)
     rows = design.unmatched_numerators(A_m, B_m, B_um)
-    np.testing.assert_allclose(
-        rows[1], [0, 1 / OMEGA**2, 4 / OMEGA, 5], rtol=1e-9, atol=1e-12
-    )
+    np.testing.assert_allclose(rows[1], [0, 1 / OMEGA**2, 4 / OMEGA, 5], rtol=1e-9, atol=1e-12)
 
 
 def test_adaptive_filter_has_unit_dc_gain_and_the_lowpass_poles() -> None:
@@ -89,19 +87,19 @@ def test_adaptive_filter_has_unit_dc_gain_and_the_lowpass_poles() -> None:
 def test_zoh_matches_the_exponential_series() -> None:
     A_m, B_m, _ = design.closed_loop(J_A, K_F)
     Ad, Bd = design.zoh(A_m, B_m, 1e-3)
-    I = np.eye(4)
-    series, term = I.copy(), I.copy()
+    eye = np.eye(4)
+    series, term = eye.copy(), eye.copy()
     for n in range(1, 40):  # Taylor series of e^{AT}
         term = term @ A_m * 1e-3 / n
         series = series + term
     np.testing.assert_allclose(Ad, series, rtol=1e-9, atol=1e-12)
-    np.testing.assert_allclose(Bd, np.linalg.solve(A_m, Ad - I) @ B_m, rtol=1e-9, atol=1e-15)
+    np.testing.assert_allclose(Bd, np.linalg.solve(A_m, Ad - eye) @ B_m, rtol=1e-9, atol=1e-15)
 
 
 def test_piecewise_constant_law_identifies_a_constant_disturbance() -> None:
     """With x̃ fed back each sample, d̂ settles to e^{A_m T}·d and x̃ to −Φ·d (eq. 14)."""
     T = 1e-3
-    A_m, B_m, _ = design.closed_loop(J_A, K_F)
+    A_m, _, _ = design.closed_loop(J_A, K_F)
     Ad, Phi = design.zoh(A_m, np.eye(4), T)
     M = design.adaptation_matrix(A_m, T)
     d = np.array([0.1, -25.0, 0.3, 4.0])

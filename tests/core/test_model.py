@@ -11,8 +11,13 @@ from sea_hil.model.sea import SeaModel, SeaParams, SeaState
 
 
 def free(params: SeaParams) -> SeaParams:
-    return SeaParams(**{**params.__dict__, "viscous_friction_nm_s_per_rad": 0.0,
-                        "nominal_gravity_torque_nm": 0.0})
+    return SeaParams(
+        **{
+            **params.__dict__,
+            "viscous_friction_nm_s_per_rad": 0.0,
+            "nominal_gravity_torque_nm": 0.0,
+        }
+    )
 
 
 def test_static_state_is_an_equilibrium_with_true_gravity() -> None:
@@ -56,8 +61,11 @@ def test_current_loop_is_first_order() -> None:
 
 
 def test_wall_pushes_only_when_penetrated() -> None:
-    p = SeaParams(wall_position_rad=math.radians(45), wall_stiffness_nm_per_rad=1000.0,
-                  wall_damping_nm_s_per_rad=2.0)
+    p = SeaParams(
+        wall_position_rad=math.radians(45),
+        wall_stiffness_nm_per_rad=1000.0,
+        wall_damping_nm_s_per_rad=2.0,
+    )
     m = SeaModel(p, 1e-3)
     m.reset(SeaState())
     assert m.contact_torque_nm(math.radians(44), 1.0) == 0.0
@@ -68,16 +76,22 @@ def test_wall_pushes_only_when_penetrated() -> None:
 
 def _open_loop(substeps: int, wall: bool) -> list[SeaState]:
     """A current profile that swings the loaded link (into a stiff wall) and back."""
-    p = SeaParams(load_kg=2.25, coulomb_friction_nm=0.5,
-                  wall_position_rad=math.radians(40) if wall else None,
-                  wall_stiffness_nm_per_rad=5000.0, wall_damping_nm_s_per_rad=5.0)
+    p = SeaParams(
+        load_kg=2.25,
+        coulomb_friction_nm=0.5,
+        wall_position_rad=math.radians(40) if wall else None,
+        wall_stiffness_nm_per_rad=5000.0,
+        wall_damping_nm_s_per_rad=5.0,
+    )
     m = SeaModel(p, 1e-3, substeps=substeps)
     m.reset(SeaState())
     return [m.step(800.0 if k < 400 else -300.0) for k in range(1000)]
 
 
 def _max_diff(a: list[SeaState], b: list[SeaState]) -> float:
-    return max(abs(x.q_rad - y.q_rad) + abs(x.theta_rad - y.theta_rad) for x, y in zip(a, b))
+    return max(
+        abs(x.q_rad - y.q_rad) + abs(x.theta_rad - y.theta_rad) for x, y in zip(a, b, strict=True)
+    )
 
 
 def test_two_integration_step_sizes_agree() -> None:

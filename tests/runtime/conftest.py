@@ -33,14 +33,17 @@ class Pair:
 def make_pair() -> Iterator[Callable[..., Pair]]:
     buses: list[can.BusABC] = []
 
-    def make(cfg: Config, on_idle: Callable[[EmulatorNode], object] | None = None,
-             wall_ns: Callable[[], int] | None = None, **options: Any) -> Pair:
+    def make(
+        cfg: Config,
+        on_idle: Callable[[EmulatorNode], object] | None = None,
+        wall_ns: Callable[[], int] | None = None,
+        **options: Any,
+    ) -> Pair:
         channel = f"rt-test-{next(_names)}"
         ctrl = can.Bus(interface="virtual", channel=channel, receive_own_messages=False)
         emu_bus = can.Bus(interface="virtual", channel=channel, receive_own_messages=False)
         buses.extend((ctrl, emu_bus))
-        emu = EmulatorNode(cfg, emu_bus, lockstep=True,
-                           **({"wall_ns": wall_ns} if wall_ns else {}))
+        emu = EmulatorNode(cfg, emu_bus, lockstep=True, **({"wall_ns": wall_ns} if wall_ns else {}))
         emu.boot()
         idle = (lambda: on_idle(emu)) if on_idle else emu.pump
         node = ControllerNode(cfg, ctrl, RunOptions(lockstep=True, on_idle=idle, **options))

@@ -28,8 +28,7 @@ def assert_current_within_limit(records: list, limit: float) -> None:  # type: i
 def test_can_run_reproduces_sim_bit_for_bit(
     make_pair: Callable[..., Pair], kind: str, load_kg: float
 ) -> None:
-    cfg = config(**{"controller.kind": kind, "plant.load_kg": load_kg,
-                    "scenario.duration_s": 1.0})
+    cfg = config(**{"controller.kind": kind, "plant.load_kg": load_kg, "scenario.duration_s": 1.0})
     pair = make_pair(cfg)
     res = pair.node.execute()
     expected = simulate(cfg).records
@@ -49,6 +48,7 @@ def test_emulator_lost_latches_stale_feedback_within_three_cycles(
     make_pair: Callable[..., Pair],
 ) -> None:
     cfg = config(**{"can.feedback_timeout_s": 0.02, "scenario.duration_s": 1.0})
+
     def pump_until_dead(emu: EmulatorNode) -> None:
         if emu.stats.syncs < 300:
             emu.pump()
@@ -109,8 +109,9 @@ def test_controller_heartbeat_loss_quick_stops_the_drive(make_pair: Callable[...
         clock["t"] += 1_000_000  # 1 ms of emulator wall time per controller wait
         emu.pump()
 
-    pair.node.opt = RunOptions(lockstep=True, on_idle=lambda: pump(pair.emu),
-                               wall_ns=lambda: clock["t"])
+    pair.node.opt = RunOptions(
+        lockstep=True, on_idle=lambda: pump(pair.emu), wall_ns=lambda: clock["t"]
+    )
     pair.node._t0_wall = 0
     pair.node.bring_up()
     pair.node.run()  # no bring-down: the controller "dies" with the drive enabled
