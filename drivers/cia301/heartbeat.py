@@ -2,8 +2,10 @@
 
 A consumer watches one producer. It starts at the first heartbeat received (a boot-up message
 is not a heartbeat: it puts the monitor back to waiting, because a rebooted producer may not
-be configured yet) and times out when ``t_ns - last heartbeat > timeout_ns``. Nothing here
-reads a clock, so lockstep runs are repeatable.
+be configured yet) and times out when ``t_ns - last heartbeat > timeout_ns``. A device that
+gets a new consumer configuration (0x1016) starts new monitors, which wait for the next
+heartbeat: a producer must keep beating after configuring its consumers. Nothing here reads
+a clock, so lockstep runs are repeatable.
 """
 
 from __future__ import annotations
