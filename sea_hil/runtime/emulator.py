@@ -67,6 +67,7 @@ class EmulatorNode:
         self.stats = EmulatorStats()
         self.running = False  # the plant integrates (brake released)
         self._t0_ns = 0
+        self._epoch_offset_ns = time.time_ns() - time.monotonic_ns()  # epoch − monotonic
         self.on_sync: Callable[[EmulatorNode], None] | None = None  # hook (fault injection)
 
     # --- life cycle ---------------------------------------------------------------------------
@@ -86,10 +87,11 @@ class EmulatorNode:
             and is_sync_payload(msg.data)
         )
         if is_sync:
-            self._before_sync(t)
+            t_sample = t if self.lockstep else self._arrival_ns(msg, t)
+            self._before_sync(t_sample)
         out = [f for d in self.devices for f in d.receive(msg, t)]
         if is_sync:
-            self._after_sync(t)
+            self._after_sync(t_sample)
         self._send(out)
 
     def tick(self) -> None:
@@ -123,6 +125,18 @@ class EmulatorNode:
             self.tick()
 
     # --- plant timing --------------------------------------------------------------------------
+    def _arrival_ns(self, msg: can.Message, now_ns: int) -> int:
+        """When the frame reached this host, on the wall clock.
+
+        SocketCAN and udp_multicast stamp frames in the kernel; that instant, not the moment
+        this process got round to the frame, is when a drive samples at SYNC. A stamp that is
+        missing or off by more than 50 ms (another clock) falls back to ``now_ns``.
+        """
+        if self.wall_ns is not time.monotonic_ns or not msg.timestamp:
+            return now_ns
+        t = round(msg.timestamp * 1e9) - self._epoch_offset_ns
+        return t if abs(t - now_ns) < 50_000_000 else now_ns
+
     def _before_sync(self, t: int) -> None:
         self.stats.syncs += 1
         if self.drive.state not in POWERED:
