@@ -188,6 +188,11 @@ def cmd_emulate(args: argparse.Namespace) -> int:
         emu = EmulatorNode(cfg, bus, lockstep=args.lockstep)
         emu.boot()
         mode = "lockstep" if args.lockstep else "real time"
+        if not args.lockstep and not args.no_rt:
+            from sea_hil.runtime.clock import try_realtime
+
+            rt = try_realtime(priority=40, cpu=0)  # the controller pins itself to the last CPU
+            mode += f", {rt.scheduler}, {rt.affinity}"
         print(f"sea-hil emulate: drive node {cfg.can.drive_node}, encoder node "
               f"{cfg.can.encoder_node} on {spec} ({mode}); Ctrl-C to stop", file=sys.stderr)
         with stop_on_signals(stop.append):
@@ -204,6 +209,7 @@ def cmd_run(args: argparse.Namespace) -> int:
     from sea_hil.runtime.controller import ControllerNode, RunOptions
     from sea_hil.runtime.session import (
         open_recorder,
+        record_outcome,
         run_summary,
         status_printer,
         stop_on_signals,
@@ -224,6 +230,7 @@ def cmd_run(args: argparse.Namespace) -> int:
         ))
         with stop_on_signals(node.request_stop):
             res = node.execute()
+        record_outcome(sink, res)
     finally:
         bus.shutdown()
         sink.close()
@@ -328,8 +335,14 @@ def cmd_demo(args: argparse.Namespace) -> int:
 
 
 def write_demo_report(logs: list[Path], base: Path | None) -> None:
-    """Report of the demo next to its logs (a later issue fills this in)."""
-    del logs, base
+    """Report of the demo next to its logs: ``<base>-report.md`` (a table) and
+    ``<base>-report.png`` (RRC vs L1-RRC at each load), computed from the logs."""
+    if base is None or not logs:
+        return
+    from sea_hil.report.demo import write_demo_report as write
+
+    paths = write(logs, base)
+    print(f"report: {', '.join(str(p) for p in paths)}", file=sys.stderr)
 
 
 def cmd_status(args: argparse.Namespace) -> int:
@@ -410,6 +423,8 @@ def build_parser() -> argparse.ArgumentParser:
     ep.add_argument("--lockstep", action="store_true",
                     help="advance the plant exactly one period per SYNC (deterministic); "
                     "default: integrate up to wall-clock time")
+    ep.add_argument("--no-rt", action="store_true",
+                    help="do not ask for SCHED_FIFO and CPU pinning in real-time mode")
     ep.set_defaults(func=cmd_emulate)
 
     rp = sub.add_parser("run", help="the controller: bring up the drive, run, bring it down",
@@ -462,6 +477,10 @@ def build_parser() -> argparse.ArgumentParser:
     cc = csub.add_parser("check", help="validate a YAML file and print the resolved configuration")
     cc.add_argument("file", metavar="FILE", nargs="+", help="one or more files, merged in order")
     cc.set_defaults(func=cmd_config_check)
+
+    from sea_hil.cli_report import add_report_parsers
+
+    add_report_parsers(sub)
     return p
 
 

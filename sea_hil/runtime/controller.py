@@ -57,6 +57,7 @@ ENABLE_TIMEOUT_NS = 2_000 * MS  # bring-up: OPERATION ENABLED within 2 s
 DISABLE_TIMEOUT_NS = 500 * MS  # bring-down: SWITCH ON DISABLED within 0.5 s
 QUICK_STOP_CYCLES = 20  # after a trip: cycles of quick-stop controlword before bring-down
 SEND_RETRIES = 3
+LOST_AFTER = 2  # periods after which an unanswered SYNC's TPDO is presumed lost
 
 
 @dataclass(frozen=True)
@@ -64,7 +65,7 @@ class RunOptions:
     lockstep: bool = True
     duration_s: float | None = None  # None: the scenario's duration
     realtime_scheduling: bool = True  # ask for SCHED_FIFO and a CPU (real time only)
-    feedback_budget_ns: int = 600_000  # real time: wait this long after SYNC for TPDOs
+    feedback_budget_ns: int = 800_000  # real time: wait this long after SYNC for TPDOs
     on_idle: Callable[[], object] | None = None  # called while waiting (in-process emulator)
     recorder: RecordSink | None = None
     status_line: Callable[[CycleRecord], None] | None = None  # every ~0.1 s
@@ -341,6 +342,7 @@ class ControllerNode:
         overrun = False
         # Cycle 0 uses the feedback of the SYNC that showed the drive enabled (bring-up).
         first = True
+        d_need, e_need = drive.feedback.samples, enc.feedback.samples
         self._last_sync_ns_at_start = self._last_sync_ns
         clock.start(self._t0_wall + self._last_sync_ns)  # cycle 0 is the enabling SYNC
         wall_start = time.perf_counter()
@@ -351,12 +353,17 @@ class ControllerNode:
                 first = False
             else:
                 wake_err_ns = clock.wait_cycle(k)
-                if not opt.lockstep:
-                    self._drain()  # late TPDOs of the last SYNC belong to the last sample
-                d0, e0 = drive.feedback.samples, enc.feedback.samples
+                self._drain()  # late TPDOs of earlier SYNCs belong to earlier samples
+                # Each SYNC is answered by one TPDO1 per device, in order: this SYNC's sample
+                # is in once every SYNC sent so far is answered. A frame owed for more than
+                # LOST_AFTER periods is presumed lost, so one lost frame costs a few cycles.
+                d_have, e_have = drive.feedback.samples, enc.feedback.samples
+                d_need = min(max(d_need, d_have), d_have + LOST_AFTER)
+                e_need = min(max(e_need, e_have), e_have + LOST_AFTER)
                 t_sync = self._sync()
                 deadline = t_sync + (fb_timeout if opt.lockstep else opt.feedback_budget_ns)
-                complete = self._gather(d0, e0, deadline)
+                complete = self._gather(d_need, e_need, deadline)
+                d_need, e_need = d_need + 1, e_need + 1
             t_fb = self.wall_ns()
             step_hb = drive.check_heartbeat(t_fb)
             enc_hb = enc.check_heartbeat(t_fb)
@@ -429,10 +436,11 @@ class ControllerNode:
                 opt.status_line(rec)
             k += 1
             if not opt.lockstep:
-                # a stall: skip the deadlines already missed instead of running them back to
-                # back; the controller sees the real sample times, so its estimates stay right
+                # Late by less than the tolerance: the next cycles run back to back and catch
+                # up (each with a real SYNC and its real sample time). Later than that (a long
+                # stall): skip to the present; the skipped cycles count as missed.
                 behind = (clock.now_ns() // self.period_ns) - k
-                if behind > 1:
+                if behind * self.period_ns > self.tolerance_us * 1e3:
                     res.timing.missed_deadlines += behind
                     k += behind
             if latched_at is not None and k - latched_at >= QUICK_STOP_CYCLES:

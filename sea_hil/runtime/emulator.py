@@ -140,9 +140,10 @@ class EmulatorNode:
     def _before_sync(self, t: int) -> None:
         self.stats.syncs += 1
         if self.drive.state not in POWERED:
-            self.running = False
+            # brake engaged; the current drops once the drive has been powering the motor
             self.plant.set_target_torque_permille(0.0)
-            self.plant.hold()
+            self.plant.hold(unpowered=self.running)
+            self.running = False
             return
         if self.running:
             if self.lockstep:

@@ -63,10 +63,11 @@ class EmulatedSea:
             self.t_ns = t_ns
             self.steps = t_ns // self.period_ns
 
-    def hold(self) -> None:
-        """Brake engaged: the link stays where it is, at rest."""
+    def hold(self, unpowered: bool = True) -> None:
+        """Brake engaged: the link stays where it is, at rest; no current once unpowered."""
         s = self.model.state
-        self.model.state = SeaState(s.q_rad, 0.0, s.theta_rad, 0.0, s.current_permille)
+        i = 0.0 if unpowered else s.current_permille
+        self.model.state = SeaState(s.q_rad, 0.0, s.theta_rad, 0.0, i)
 
     def contact_torque_nm(self) -> float:
         s = self.model.state

@@ -19,11 +19,12 @@ from sea_hil.cycle import CycleRecord
 from sea_hil.record import metadata as md
 from sea_hil.record.recorder import NullRecorder, Recorder, RecordSink
 from sea_hil.record.schemas import LogEvent, LogLevel, add_sea_channels
+from sea_hil.report.summary import OUTCOME, Outcome, run_summary_of, signals_of_records
+from sea_hil.report.summary import cyclic_bus_load_pct as cyclic_bus_load_pct
 from sea_hil.runtime.bus import BusSpec
-from sea_hil.runtime.busstats import frame_bits
 from sea_hil.runtime.controller import ControllerNode, RunOptions, RunResult
 from sea_hil.runtime.emulator import EmulatorNode
-from sea_hil.sim import SimResult, result_metrics
+from sea_hil.sim import SimResult
 
 RUNS_DIR = Path("runs")
 
@@ -87,41 +88,56 @@ def stop_on_signals(stop: Callable[[str], None]) -> Iterator[None]:
             signal.signal(sig, old)
 
 
-def cyclic_bus_load_pct(cfg: Config) -> float:
-    """Load of one cycle's frames (SYNC, RPDO1, 3 TPDOs) at the configured rate and bitrate."""
-    bits = frame_bits(0) + frame_bits(4) + frame_bits(8) + frame_bits(4) + frame_bits(8)
-    return 100.0 * bits / (cfg.controller.period_s * cfg.bus.bitrate)
+def run_outcome(res: RunResult, log_dropped: int = 0) -> Outcome:
+    """How the run ended and its non-per-cycle counts (the ``sea_hil.outcome`` record)."""
+    rt = res.realtime
+    return Outcome(
+        mode="lockstep" if res.lockstep else "realtime",
+        exit_reason=res.exit_reason,
+        cycles=len(res.records),
+        send_errors=res.bus.send_errors,
+        send_retries=res.bus.send_retries,
+        frames_tx=res.bus.frames_tx,
+        frames_rx=res.bus.frames_rx,
+        bus_bits=res.bus.bits,
+        bitrate=res.bus.bitrate,
+        wall_s=res.wall_s,
+        missed_deadlines=res.timing.missed_deadlines,
+        deadline_tolerance_us=res.timing.tolerance_us,
+        scheduler=None if rt is None else rt.scheduler,
+        affinity=None if rt is None else rt.affinity,
+        log_dropped=log_dropped,
+    )
 
 
 def run_summary(res: RunResult) -> dict[str, Any]:
-    """``run --json``: the sim metrics, plus timing and bus figures.
+    """``run --json``: the sim metrics, plus timing and bus figures (``run_summary_of``,
+    which ``sea-hil report`` calls on the same figures read back from the log)."""
+    return run_summary_of(res.cfg, signals_of_records(res.records), run_outcome(res), res.timing)
 
-    In lockstep every figure is a function of the cycle data alone, so two runs print
-    identical JSON; wall-clock timing and frame counts (heartbeats are wall-clock) are only
-    reported in real time (the MCAP log has them in both modes).
-    """
-    m = result_metrics(res.cfg, res.records, None)
-    m["mode"] = "lockstep" if res.lockstep else "realtime"
-    m["exit"] = res.exit_reason
-    m["bus"] = {"cyclic_bus_load_pct": round(cyclic_bus_load_pct(res.cfg), 2),
-                "send_errors": res.bus.send_errors}
-    if not res.lockstep:
-        m["timing"] = res.timing.summary()
-        m["bus"].update(res.bus.summary(res.wall_s, 0, 0))
-        if res.realtime is not None:
-            m["timing"]["scheduler"] = res.realtime.scheduler
-            m["timing"]["affinity"] = res.realtime.affinity
-    return m
+
+def record_outcome(sink: RecordSink, res: RunResult) -> None:
+    """Write the closing ``sea_hil.outcome`` metadata record of a run (before ``close``)."""
+    sink.add_metadata(OUTCOME, run_outcome(res, sink.stats.dropped).to_metadata())
 
 
 def record_sim(sink: RecordSink, result: SimResult) -> None:
-    """Log an offline run: one state message per cycle, the fault as an event."""
+    """Log an offline run: one state message per cycle, the fault as an event, the outcome."""
     ch = add_sea_channels(sink)
     for r in result.records:
         sink.put(ch.state, r.t_ns, r)
-    for f in result.metrics()["faults"]:
+    m = result.metrics()
+    for f in m["faults"]:
         t = round(f["t_s"] * 1e9)
         sink.put(ch.events, t, LogEvent(t, int(LogLevel.ERROR), f"{f['reason']}: {f['detail']}"))
+    outcome = Outcome(
+        mode="sim",
+        exit_reason="fault" if m["faults"] else "completed",
+        cycles=len(result.records),
+        peak_contact_torque_nm=m["peak_contact_torque_nm"],
+        log_dropped=sink.stats.dropped,
+    )
+    sink.add_metadata(OUTCOME, outcome.to_metadata())
 
 
 def status_printer(stream: Any = None) -> Callable[[CycleRecord], None] | None:
@@ -153,7 +169,8 @@ def run_in_process(
     """Controller and emulator in one process on a ``virtual`` bus, lockstep, one thread.
 
     The controller pumps the emulator whenever it waits, so nothing races and the run is
-    deterministic (bit-identical to ``sim``).
+    deterministic (bit-identical to ``sim``). A ``recorder`` also gets the closing
+    ``sea_hil.outcome`` record; the caller closes it.
     """
     ctrl_bus = can.Bus(interface="virtual", channel=channel, receive_own_messages=False)
     emu_bus = can.Bus(interface="virtual", channel=channel, receive_own_messages=False)
@@ -166,6 +183,8 @@ def run_in_process(
                                                        recorder=recorder))
         with stop_on_signals(node.request_stop):
             res = node.execute()
+        if recorder is not None:
+            record_outcome(recorder, res)
         return res, emu
     finally:
         ctrl_bus.shutdown()

@@ -1,0 +1,197 @@
+"""Two OS processes, ``sea-hil emulate`` and ``sea-hil run``, exactly as an operator runs them.
+
+Backends (one test class runs on each, like python-can's Back2Back tests):
+
+- ``udp``: python-can ``udp_multicast`` inside a private network namespace whose only interface
+  is ``lo`` (made and removed per test; needs root and iproute2; skipped otherwise).
+- ``vcan``: real SocketCAN on the interface named by ``SEA_HIL_VCAN`` (natively after
+  ``tools/vcan-setup.sh``, or inside ``tools/vm/vcan-vm``); skipped when it is not set.
+
+The frames on the wire are recorded independently of sea-hil: ``candump -L`` on vcan, a
+plain python-can listener (same output format) on udp_multicast.
+"""
+
+from __future__ import annotations
+
+import itertools
+import json
+import os
+import shutil
+import signal
+import subprocess
+import sys
+import threading
+import time
+from collections.abc import Iterator, Sequence
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import pytest
+
+HERE = Path(__file__).resolve().parent
+SEA_HIL = [sys.executable, "-m", "sea_hil.cli"]
+VCAN = os.environ.get("SEA_HIL_VCAN", "")
+IN_VM = bool(os.environ.get("SEA_HIL_IN_VM"))
+SLOW = float(os.environ.get("SEA_HIL_SLOWDOWN", "25" if IN_VM else "1"))  # TCG is ~20× slower
+_ns_names = itertools.count()
+
+
+@dataclass(frozen=True)
+class Frame:
+    t_s: float
+    can_id: int
+    data: bytes
+
+
+def parse_candump(lines: Sequence[str]) -> list[Frame]:
+    """``(1700000000.123456) vcan0 181#0102...`` lines → frames."""
+    frames = []
+    for line in lines:
+        parts = line.split()
+        if len(parts) != 3 or "#" not in parts[2]:
+            continue
+        ident, _, data = parts[2].partition("#")
+        frames.append(Frame(float(parts[0].strip("()")), int(ident, 16), bytes.fromhex(data)))
+    return frames
+
+
+@dataclass
+class Proc:
+    popen: subprocess.Popen[str]
+    stderr_lines: list[str] = field(default_factory=list)
+    stdout_lines: list[str] = field(default_factory=list)
+
+    def __post_init__(self) -> None:
+        self._ready = threading.Event()
+        for stream, sink in (
+            (self.popen.stderr, self.stderr_lines),
+            (self.popen.stdout, self.stdout_lines),
+        ):
+            threading.Thread(target=self._pump, args=(stream, sink), daemon=True).start()
+
+    def _pump(self, stream: Any, sink: list[str]) -> None:
+        for line in stream:
+            sink.append(line.rstrip("\n"))
+            self._ready.set()
+
+    def wait_ready(self, timeout_s: float) -> None:
+        if not self._ready.wait(timeout_s):
+            raise AssertionError(f"process did not start within {timeout_s:g} s")
+
+    def stop(self, sig: int = signal.SIGTERM, timeout_s: float = 20.0) -> int:
+        if self.popen.poll() is None:
+            self.popen.send_signal(sig)
+        try:
+            return self.popen.wait(timeout_s * SLOW)
+        except subprocess.TimeoutExpired:
+            self.popen.kill()
+            return self.popen.wait()
+
+
+@dataclass
+class Backend:
+    name: str
+    bus: str  # --bus value
+    prefix: list[str]  # command prefix (ip netns exec NS)
+    listener: list[str]  # command printing frames in candump -L format
+    procs: list[Proc] = field(default_factory=list)
+
+    def start(self, args: Sequence[str], ready: bool = True) -> Proc:
+        p = Proc(
+            subprocess.Popen(
+                [*self.prefix, *args],
+                stdout=subprocess.PIPE,
+                stderr=subprocess.PIPE,
+                text=True,
+                stdin=subprocess.DEVNULL,
+            )
+        )
+        self.procs.append(p)
+        if ready:
+            p.wait_ready(30 * SLOW)
+        return p
+
+    def emulate(self, *extra: str) -> Proc:
+        return self.start([*SEA_HIL, "emulate", "--bus", self.bus, *extra])
+
+    def sea_hil(self, *args: str, timeout_s: float = 120.0) -> subprocess.CompletedProcess[str]:
+        return subprocess.run(
+            [*self.prefix, *SEA_HIL, *args],
+            capture_output=True,
+            text=True,
+            timeout=timeout_s * SLOW,
+            stdin=subprocess.DEVNULL,
+        )
+
+    def run_json(self, *args: str) -> tuple[int, dict[str, Any]]:
+        done = self.sea_hil("run", "--bus", self.bus, "--json", "--no-log", *args)
+        assert done.stdout.strip(), f"no JSON from run: {done.stderr}"
+        return done.returncode, json.loads(done.stdout)
+
+    def listen(self) -> Proc:
+        p = self.start(self.listener, ready=False)
+        if self.name == "udp":
+            p.wait_ready(30 * SLOW)
+        else:
+            time.sleep(0.5 * SLOW)  # candump prints nothing until the first frame
+        return p
+
+    def close(self) -> None:
+        for p in self.procs:
+            p.stop(signal.SIGKILL if p.popen.poll() is None else signal.SIGTERM)
+
+
+def _netns_backend() -> Iterator[Backend]:
+    if os.geteuid() != 0 or shutil.which("ip") is None:
+        pytest.skip("udp backend: needs root and iproute2 to make a private network namespace")
+    if IN_VM:
+        pytest.skip("udp backend: not run inside the vcan VM (the host run covers it)")
+    name = f"seahil-{os.getpid()}-{next(_ns_names)}"
+    made = subprocess.run(["ip", "netns", "add", name], capture_output=True, text=True)
+    if made.returncode != 0:
+        pytest.skip(f"udp backend: cannot make a network namespace: {made.stderr.strip()}")
+    try:
+        for cmd in (["link", "set", "lo", "up"], ["route", "add", "239.0.0.0/8", "dev", "lo"]):
+            subprocess.run(["ip", "-n", name, *cmd], check=True, capture_output=True)
+        prefix = ["ip", "netns", "exec", name]
+        listener = [
+            *prefix,
+            sys.executable,
+            str(HERE / "listen.py"),
+            "udp_multicast",
+            "239.74.163.2",
+        ]
+        backend = Backend("udp", "udp_multicast", prefix, listener)
+        try:
+            yield backend
+        finally:
+            backend.close()
+    finally:
+        subprocess.run(["ip", "netns", "del", name], capture_output=True)
+
+
+def _vcan_backend() -> Iterator[Backend]:
+    if not VCAN:
+        pytest.skip(
+            "vcan backend: set SEA_HIL_VCAN=vcan0 (tools/vcan-setup.sh natively, or "
+            "run the suite through tools/vm/vcan-vm)"
+        )
+    if shutil.which("candump") is None:
+        pytest.skip("vcan backend: candump missing (Debian package can-utils)")
+    backend = Backend("vcan", f"socketcan:{VCAN}", [], ["candump", "-L", VCAN])
+    try:
+        yield backend
+    finally:
+        backend.close()
+
+
+@pytest.fixture(params=["udp", pytest.param("vcan", marks=pytest.mark.vcan)])
+def backend(request: pytest.FixtureRequest) -> Iterator[Backend]:
+    yield from (_netns_backend() if request.param == "udp" else _vcan_backend())
+
+
+def write_config(tmp_path: Path, text: str) -> str:
+    path = tmp_path / "test.yaml"
+    path.write_text(text)
+    return str(path)
