@@ -1,7 +1,12 @@
-"""Suite-wide fixtures: fail any test that leaks a thread."""
+"""Suite-wide fixtures: fail any test that leaks a thread; in CI, a skipped vcan test fails.
+
+``SEA_HIL_REQUIRE_VCAN=1`` (set by tools/test.sh for the vcan tier) turns the skip of any test
+marked ``vcan`` into a failure, so CI cannot pass with the real-SocketCAN tier switched off.
+"""
 
 from __future__ import annotations
 
+import os
 import threading
 import time
 from collections.abc import Iterator
@@ -20,3 +25,16 @@ def no_leaked_threads() -> Iterator[None]:
             break
         time.sleep(0.01)
     assert not leaked, f"test leaked threads: {[t.name for t in leaked]}"
+
+
+@pytest.hookimpl(hookwrapper=True)
+def pytest_runtest_makereport(item: pytest.Item, call: pytest.CallInfo[None]) -> Iterator[None]:
+    outcome = yield
+    report = outcome.get_result()  # type: ignore[attr-defined]
+    if (
+        report.skipped
+        and os.environ.get("SEA_HIL_REQUIRE_VCAN") == "1"
+        and item.get_closest_marker("vcan") is not None
+    ):
+        report.outcome = "failed"
+        report.longrepr = f"vcan tier required (SEA_HIL_REQUIRE_VCAN=1), but: {report.longrepr}"

@@ -64,11 +64,15 @@ class Proc:
 
     def __post_init__(self) -> None:
         self._ready = threading.Event()
-        for stream, sink in (
-            (self.popen.stderr, self.stderr_lines),
-            (self.popen.stdout, self.stdout_lines),
-        ):
-            threading.Thread(target=self._pump, args=(stream, sink), daemon=True).start()
+        self._threads = [
+            threading.Thread(target=self._pump, args=(stream, sink), daemon=True)
+            for stream, sink in (
+                (self.popen.stderr, self.stderr_lines),
+                (self.popen.stdout, self.stdout_lines),
+            )
+        ]
+        for t in self._threads:
+            t.start()
 
     def _pump(self, stream: Any, sink: list[str]) -> None:
         for line in stream:
@@ -83,10 +87,13 @@ class Proc:
         if self.popen.poll() is None:
             self.popen.send_signal(sig)
         try:
-            return self.popen.wait(timeout_s * SLOW)
+            code = self.popen.wait(timeout_s * SLOW)
         except subprocess.TimeoutExpired:
             self.popen.kill()
-            return self.popen.wait()
+            code = self.popen.wait()
+        for t in self._threads:
+            t.join(5 * SLOW)  # the pipes close with the process
+        return code
 
 
 @dataclass
