@@ -68,7 +68,8 @@ def run_loop(recorder: RecordSink, cycles: int) -> dict[str, list[float]]:
             current_meas_permille=118.0, current_limit_permille=1000.0, spring_torque_nm=0.5,
             sigma1=0.1, sigma2=(0.1, 0.2, 0.3), x_hat=tuple(x), u1=-0.4, u2=0.05,
             limiter_clamped=False, limiter_slew_limited=False, limiter_derate=1.0,
-            safety_status="OK", fault_reason=None,
+            safety_status="OK", fault_reason=None, t_ns=t_ns, fresh=True,
+            torque_request_nm=11.3, torque_cmd_nm=11.3,
         )  # fmt: skip
         timing = Timing(
             period_error_us=(woke - deadline) * 1e-3,

@@ -83,6 +83,11 @@ STATE_FIELDS: tuple[Field, ...] = (
     Field("limiter_derate", _N, "i²t derate factor applied to the limit, 1 = none, 0..1"),
     Field("safety_status", _S, "watchdog/safety state (an Enum is written as its name)"),
     Field("fault_reason", _OS, "why the safety layer tripped; null while it has not"),
+    # what ``sea-hil replay`` needs to feed the logged observations back, bit for bit
+    Field("t_ns", _I, "sample time of the cycle, integer ns since the run's start"),
+    Field("fresh", _B, "new feedback arrived for this cycle (false: the last sample is held)"),
+    Field("torque_request_nm", _N, "the controller's motor torque command before limits, N·m"),
+    Field("torque_cmd_nm", _N, "the motor torque sent after the safety limits, N·m"),
 )
 
 #: ``/sea/timing``: one record per control cycle.

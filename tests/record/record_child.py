@@ -56,6 +56,10 @@ def make_state(k: int) -> Any:
         limiter_derate=1.0,
         safety_status="OK" if k % 500 else "TRIPPED",
         fault_reason=None if k % 500 else "wall contact",
+        t_ns=k * PERIOD_NS,
+        fresh=k % 100 != 99,
+        torque_request_nm=11.5 + k % 7,
+        torque_cmd_nm=11.28 + k % 7,
     )
 
 

@@ -1,0 +1,201 @@
+"""Replay a logged run through a freshly built controller and guard, bit for bit.
+
+The controller and guard are rebuilt from the log's ``sea_hil.config`` (optionally with
+overrides) and fed each cycle's logged observation in order: ``q_rad``, ``theta_rad`` (the
+values the controller saw, held ones included), ``q_d_rad``, ``current_meas_permille``,
+``t_ns``, ``fresh``, and as the last torque the previous cycle's logged ``torque_cmd_nm``.
+Each replayed command must equal the logged one exactly (same IEEE 754 bits):
+``torque_request_nm``, ``current_cmd_permille``, ``torque_cmd_nm``, and the safety status.
+
+What the guard cannot recompute is fed in from the log too: the previous cycle's overrun flag
+(``/sea/timing``), and a fault raised outside the watchdog (drive fault, lost heartbeat, bus
+error, operator stop) at the cycle the log shows it latched. Faults the watchdog finds itself
+(stale feedback, limits, overrun streak) are recomputed.
+
+Raises ``ConfigError`` when the log lacks the fields replay needs or an override is invalid.
+"""
+
+from __future__ import annotations
+
+import math
+import struct
+from collections.abc import Mapping
+from dataclasses import dataclass, field
+from typing import Any
+
+from sea_hil import build
+from sea_hil.config import Config, override, to_dict
+from sea_hil.errors import ConfigError, UsageError
+from sea_hil.report.log import REPLAY_FIELDS, STATE_TOPIC, RunLog
+from sea_hil.safety.guard import Health
+from sea_hil.safety.watchdog import FaultReason
+from sea_hil.signals import Observation
+
+#: Faults the watchdog's own checks produce; every other reason comes from outside it.
+WATCHDOG_REASONS = frozenset({
+    FaultReason.STALE_FEEDBACK,
+    FaultReason.OVERRUN_STREAK,
+    FaultReason.INVALID_FEEDBACK,
+    FaultReason.DEFLECTION_LIMIT,
+    FaultReason.LINK_POSITION_LIMIT,
+    FaultReason.LINK_SPEED_LIMIT,
+})
+#: Compared every cycle, in this order (the first that differs is reported).
+COMPARED = ("torque_request_nm", "current_cmd_permille", "torque_cmd_nm", "safety_status",
+            "fault_reason")
+
+
+@dataclass(frozen=True)
+class Mismatch:
+    """The first replayed value that differs from the log."""
+
+    cycle: int
+    t_s: float
+    field: str
+    logged: float | str | None
+    replayed: float | str | None
+    difference: float | None  # replayed − logged, for numbers
+
+
+@dataclass(frozen=True)
+class ReplayResult:
+    cycles: int  # cycles replayed
+    matched: int  # cycles whose every compared value matched
+    first_mismatch: Mismatch | None
+    mismatched_cycles: int
+    overrides: dict[str, Any]
+    notes: list[str] = field(default_factory=list)
+
+    @property
+    def ok(self) -> bool:
+        return self.first_mismatch is None
+
+    def to_json(self) -> dict[str, Any]:
+        m = self.first_mismatch
+        return {
+            "ok": self.ok,
+            "cycles": self.cycles,
+            "matched_cycles": self.matched,
+            "mismatched_cycles": self.mismatched_cycles,
+            "first_mismatch": None if m is None else {
+                "cycle": m.cycle, "t_s": m.t_s, "field": m.field, "logged": m.logged,
+                "replayed": m.replayed, "difference": m.difference,
+            },
+            "compared": list(COMPARED),
+            "overrides": self.overrides,
+            "notes": self.notes,
+        }
+
+
+def parse_overrides(pairs: list[str], cfg: Config) -> dict[str, Any]:
+    """``KEY=VALUE`` strings → ``{dotted key: value}``, the value read as YAML (12, 0.02,
+    null, rrc). Raises UsageError for a malformed pair or an unknown key."""
+    import yaml
+
+    out: dict[str, Any] = {}
+    tree = to_dict(cfg)
+    for pair in pairs:
+        key, eq, text = pair.partition("=")
+        key = key.strip()
+        if not eq or not key:
+            raise UsageError(f"--set {pair!r}: expected KEY=VALUE, e.g. "
+                             f"controller.l1.adaptive_gain=12")
+        node: Any = tree
+        for part in key.split("."):
+            if not isinstance(node, dict) or part not in node:
+                raise UsageError(f"--set {key}: unknown configuration key")
+            node = node[part]
+        if isinstance(node, dict):
+            raise UsageError(f"--set {key}: is a section; name one of its keys")
+        try:
+            out[key] = yaml.safe_load(text)
+        except yaml.YAMLError:
+            out[key] = text
+    return out
+
+
+def _bits_equal(logged: Any, replayed: float) -> bool:
+    if logged is None:  # JSON null: a non-finite value was logged
+        return not math.isfinite(replayed)
+    return struct.pack("<d", float(logged)) == struct.pack("<d", float(replayed))
+
+
+def _external_fault(log: RunLog) -> tuple[int, FaultReason, str] | None:
+    """(cycle, reason, detail) of a logged fault that came from outside the watchdog."""
+    for s in log.states:
+        text = s.get("fault_reason")
+        if text is None:
+            continue
+        name, _, detail = str(text).partition(": ")
+        try:
+            reason = FaultReason[name.upper()]
+        except KeyError:
+            return None
+        return None if reason in WATCHDOG_REASONS else (int(s["cycle"]), reason, detail)
+    return None
+
+
+def replay(log: RunLog, overrides: Mapping[str, Any] | None = None) -> ReplayResult:
+    """Feed the logged observations through a rebuilt controller and guard; compare."""
+    missing = [f for f in REPLAY_FIELDS if f not in log.states[0]]
+    if missing:
+        raise ConfigError(f"{log.path}: {STATE_TOPIC} lacks {', '.join(missing)} (written by "
+                          f"an older sea-hil); replay needs them")
+    over = dict(overrides or {})
+    cfg = override(log.cfg, "--set", **over) if over else log.cfg
+    controller = build.make_controller(cfg)
+    guard = build.make_guard(cfg, realtime=log.mode == "realtime")
+    external = _external_fault(log)
+    notes: list[str] = []
+    if external is not None:
+        notes.append(f"fault fed in from the log at cycle {external[0]}: "
+                     f"{external[1].name.lower()}")
+    if log.recovery is not None:
+        notes.append(f"truncated log: replaying the {len(log.states)} recovered cycles")
+    states = log.states
+    if log.mode != "realtime":  # lockstep and sim log every cycle: a gap is lost records
+        for i in range(1, len(states)):
+            if int(states[i]["cycle"]) != int(states[i - 1]["cycle"]) + 1:
+                notes.append(f"the log skips from cycle {states[i - 1]['cycle']} to "
+                             f"{states[i]['cycle']} (records lost): replay stops there")
+                states = states[:i]
+                break
+    last_torque, overrun = 0.0, False
+    first: Mismatch | None = None
+    bad = 0
+    for s in states:
+        k, t_ns = int(s["cycle"]), int(s["t_ns"])
+        fresh = bool(s["fresh"])
+        obs = Observation(t_ns, float(s["q_rad"]), float(s["theta_rad"]), float(s["q_d_rad"]),
+                          float(s["current_meas_permille"]), last_torque, fresh)
+        if external is not None and external[0] == k:
+            guard.watchdog.latch(external[1], external[2], t_ns)
+        cmd = controller.step(obs)
+        safe = guard.apply(cmd, obs, Health(fresh=fresh, overrun=overrun))
+        st = safe.status
+        replayed: dict[str, Any] = {
+            "torque_request_nm": cmd.torque_nm,
+            "current_cmd_permille": safe.current_permille,
+            "torque_cmd_nm": safe.torque_nm,
+            "safety_status": "OK" if st.ok else "FAULT",
+            "fault_reason": None if st.reason is None
+            else f"{st.reason.name.lower()}: {st.detail}",
+        }
+        wrong = None
+        for name in COMPARED:
+            a, b = s.get(name), replayed[name]
+            same = a == b if name in ("safety_status", "fault_reason") else _bits_equal(a, b)
+            if not same:
+                wrong = name
+                break
+        if wrong is not None:
+            bad += 1
+            if first is None:
+                a, b = s.get(wrong), replayed[wrong]
+                num = isinstance(b, float)
+                first = Mismatch(k, t_ns * 1e-9, wrong, a, float(b) if num else b,
+                                 b - a if num and a is not None else None)
+        last_torque = float(s["torque_cmd_nm"])
+        t = log.timing.get(t_ns)
+        overrun = bool(t["overrun"]) if t is not None else False
+    return ReplayResult(len(states), len(states) - bad, first, bad, over, notes)

@@ -1,0 +1,70 @@
+"""Logs to report on, made once per module: in-process lockstep runs (virtual bus) and sims."""
+
+from __future__ import annotations
+
+import itertools
+import json
+from collections.abc import Callable
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+import pytest
+
+from sea_hil.cli import main
+from sea_hil.cli_format import to_json
+from sea_hil.config import Config, load_config, override
+from sea_hil.runtime.controller import RunResult
+from sea_hil.runtime.emulator import EmulatorNode
+from sea_hil.runtime.session import open_recorder, run_in_process, run_summary
+
+_channels = itertools.count()
+
+
+def config(**keys: Any) -> Config:
+    return override(load_config(None), "test", **keys)
+
+
+@dataclass
+class LoggedRun:
+    path: Path
+    result: RunResult
+    summary: dict[str, Any]  # what `run --json` prints for it (through to_json, as JSON)
+
+
+def logged_run(
+    path: Path, cfg: Config, on_emulator: Callable[[EmulatorNode], None] | None = None
+) -> LoggedRun:
+    """A lockstep run over the CAN stack, logged as `sea-hil run --out path` logs it."""
+    sink = open_recorder(path, cfg, ["sea-hil", "run", "--out", str(path)], None)
+    try:
+        res, _ = run_in_process(cfg, f"report-test-{next(_channels)}", recorder=sink,
+                                on_emulator=on_emulator)
+    finally:
+        sink.close()
+    m = run_summary(res)
+    m["log"] = str(path)  # as cmd_run adds it
+    return LoggedRun(path, res, json.loads(to_json(m)))
+
+
+def cli(capsys: pytest.CaptureFixture[str], *argv: str) -> tuple[int, str, str]:
+    """Run ``sea-hil argv``; returns (exit code, stdout, stderr)."""
+    capsys.readouterr()
+    code = main(list(argv))
+    out, err = capsys.readouterr()
+    return code, out, err
+
+
+@pytest.fixture(scope="module")
+def l1_run(tmp_path_factory: pytest.TempPathFactory) -> LoggedRun:
+    """2 s of L1-RRC at the nominal load."""
+    path = tmp_path_factory.mktemp("l1") / "l1rrc.mcap"
+    return logged_run(path, config(**{"scenario.duration_s": 2.0}))
+
+
+@pytest.fixture(scope="module")
+def rrc_run(tmp_path_factory: pytest.TempPathFactory) -> LoggedRun:
+    """0.5 s of RRC with a load mismatch."""
+    path = tmp_path_factory.mktemp("rrc") / "rrc.mcap"
+    return logged_run(path, config(**{"scenario.duration_s": 0.5, "controller.kind": "rrc",
+                                      "plant.load_kg": 2.25}))
