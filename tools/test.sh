@@ -49,7 +49,8 @@ case $tier in
       exit 1
     fi
     tools/vm/vcan-vm --timeout 1500 -- env SEA_HIL_VCAN=vcan0 SEA_HIL_REQUIRE_VCAN=1 \
-      "$vpy" -m pytest -q -p no:cacheprovider -p no:hypothesispytest -m vcan "${vcan_tests[@]}"
+      "$vpy" -m pytest -q -p no:cacheprovider -p no:hypothesispytest -m vcan "${vcan_tests[@]}" \
+      -k "not realtime"  # real time is meaningless under QEMU TCG; the host tier runs it
     ;;
   skip)
     if [ "${CI:-}" = true ]; then echo "the vcan tier cannot be skipped in CI" >&2; exit 1; fi
