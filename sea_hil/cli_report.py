@@ -25,13 +25,14 @@ text report only. A truncated log (a killed run) is read up to its last complete
 the report says so."""
 
 REPLAY_HELP = """\
-Rebuild the controller and the safety guard from the log's configuration, feed them the
-logged observations cycle by cycle (q, θ, q_d, measured current, sample time, freshness, and
-the previous cycle's torque as sent), and check that every command equals the logged one bit
-for bit: the torque request before limits, the current and torque sent, the safety status.
-Exit 0 with the count when all match; exit 1 with the first mismatch (cycle, field, logged,
-replayed, difference). With --set the configuration is changed first, which shows where and
-by how much a different tuning would have commanded differently on the same data."""
+Rebuild the controller and the safety guard from the log's configuration and step them, as a
+run does, through the logged observations cycle by cycle (q, θ, measured current, sample
+time, freshness; the previous cycle's torque as sent), and check that every value equals the
+logged one bit for bit: the reference q_d (rebuilt from the scenario), the torque request
+before limits, the current and torque sent, the safety status. Exit 0 with the count when
+all match; exit 1 with the first mismatch (cycle, field, logged, replayed, difference). With
+--set the configuration is changed first, which shows where and by how much a different
+tuning would have commanded differently on the same data."""
 
 
 def add_report_parsers(sub: Any) -> None:
@@ -190,7 +191,7 @@ def cmd_replay(args: argparse.Namespace) -> int:
     m = res.first_mismatch
     if m is None:
         print(f"replay: {res.cycles} cycles of {what}: every command matches bit for bit "
-              f"(torque request, current and torque sent, safety status)")
+              f"(reference, torque request, current and torque sent, safety status)")
         return EXIT_OK
     diff = "" if m.difference is None else f", difference {m.difference:+.6g}"
     logged = m.logged if not isinstance(m.logged, float) else repr(m.logged)

@@ -1,11 +1,14 @@
-"""Replay a logged run through a freshly built controller and guard, bit for bit.
+"""Replay a logged run through a freshly built control cycle, bit for bit.
 
 The controller and guard are rebuilt from the log's ``sea_hil.config`` (optionally with
-overrides) and fed each cycle's logged observation in order: ``q_rad``, ``theta_rad`` (the
-values the controller saw, held ones included), ``q_d_rad``, ``current_meas_permille``,
-``t_ns``, ``fresh``, and as the last torque the previous cycle's logged ``torque_cmd_nm``.
-Each replayed command must equal the logged one exactly (same IEEE 754 bits):
-``torque_request_nm``, ``current_cmd_permille``, ``torque_cmd_nm``, and the safety status.
+overrides) and stepped through ``ControlCycle``, the code a run steps, on each cycle's logged
+observation in order: ``q_rad`` and ``theta_rad`` (held ones included), the measured current
+``current_meas_permille``, ``t_ns`` and ``fresh``; the last torque the controller gets is the
+previous cycle's ``torque_cmd_nm``. The reference comes from the rebuilt scenario, as in the
+run (the logged ``q_d_rad`` only when a trajectory file is gone), and is checked against the
+log. Each replayed value must equal the logged one exactly (same IEEE 754 bits):
+``q_d_rad``, ``torque_request_nm``, ``current_cmd_permille``, ``torque_cmd_nm``, and the
+safety status and fault.
 
 What the guard cannot recompute is fed in from the log too: the previous cycle's overrun flag
 (``/sea/timing``), and a fault raised outside the watchdog (drive fault, lost heartbeat, bus
@@ -25,11 +28,12 @@ from typing import Any
 
 from sea_hil import build
 from sea_hil.config import Config, override, to_dict
+from sea_hil.cycle import ControlCycle
 from sea_hil.errors import ConfigError, UsageError
 from sea_hil.report.log import REPLAY_FIELDS, STATE_TOPIC, RunLog
 from sea_hil.safety.guard import Health
 from sea_hil.safety.watchdog import FaultReason
-from sea_hil.signals import Observation
+from sea_hil.trajectory import Reference, reference
 
 #: Faults the watchdog's own checks produce; every other reason comes from outside it.
 WATCHDOG_REASONS = frozenset({
@@ -40,9 +44,10 @@ WATCHDOG_REASONS = frozenset({
     FaultReason.LINK_POSITION_LIMIT,
     FaultReason.LINK_SPEED_LIMIT,
 })
-#: Compared every cycle, in this order (the first that differs is reported).
-COMPARED = ("torque_request_nm", "current_cmd_permille", "torque_cmd_nm", "safety_status",
-            "fault_reason")
+#: Compared every cycle, in this order (the first that differs is reported): the reference
+#: the controller got, its command, what the guard made of it.
+COMPARED = ("q_d_rad", "torque_request_nm", "current_cmd_permille", "torque_cmd_nm",
+            "safety_status", "fault_reason")
 
 
 @dataclass(frozen=True)
@@ -114,7 +119,10 @@ def parse_overrides(pairs: list[str], cfg: Config) -> dict[str, Any]:
     return out
 
 
-def _bits_equal(logged: Any, replayed: float) -> bool:
+def _same(logged: Any, replayed: Any) -> bool:
+    """Equal, numbers to the bit (a logged null is a non-finite number)."""
+    if isinstance(replayed, str) or replayed is None:
+        return bool(logged == replayed)
     if logged is None:  # JSON null: a non-finite value was logged
         return not math.isfinite(replayed)
     return struct.pack("<d", float(logged)) == struct.pack("<d", float(replayed))
@@ -135,18 +143,42 @@ def _external_fault(log: RunLog) -> tuple[int, FaultReason, str] | None:
     return None
 
 
+def _reference(log: RunLog, cfg: Config, notes: list[str]) -> tuple[Reference, list[float]]:
+    """The run's reference q_d(t), rebuilt from the configuration as the run built it; if it
+    cannot be (a trajectory file that is gone), the logged q_d of each cycle in turn."""
+    try:
+        return reference(cfg.scenario), []
+    except ConfigError as exc:
+        notes.append(f"reference not rebuilt ({exc}): the logged q_d is fed instead")
+    current = [0.0]
+    return (lambda _t: current[0]), current
+
+
 def replay(log: RunLog, overrides: Mapping[str, Any] | None = None) -> ReplayResult:
-    """Feed the logged observations through a rebuilt controller and guard; compare."""
+    """Feed the logged observations through a rebuilt control cycle; compare every command.
+
+    The cycle is ``ControlCycle``, the same code a run steps: it holds the last sample when
+    feedback is stale, takes q_d from the reference (rebuilt from the configuration; the
+    reference the controller got is compared too), and hands the controller the previous
+    cycle's torque as sent, which equals the logged ``torque_cmd_nm`` bit for bit up to the
+    first mismatch.
+    """
     missing = [f for f in REPLAY_FIELDS if f not in log.states[0]]
     if missing:
         raise ConfigError(f"{log.path}: {STATE_TOPIC} lacks {', '.join(missing)} (written by "
                           f"an older sea-hil); replay needs them")
     over = dict(overrides or {})
     cfg = override(log.cfg, "--set", **over) if over else log.cfg
-    controller = build.make_controller(cfg)
-    guard = build.make_guard(cfg, realtime=log.mode == "realtime")
-    external = _external_fault(log)
     notes: list[str] = []
+    ref, logged_qd = _reference(log, cfg, notes)
+    cycle = ControlCycle(
+        build.make_controller(cfg),
+        build.make_guard(cfg, realtime=log.mode == "realtime"),
+        ref,
+        round(cfg.controller.period_s * 1e9),
+        cfg.plant.spring_stiffness_nm_per_rad,
+    )
+    external = _external_fault(log)
     if external is not None:
         notes.append(f"fault fed in from the log at cycle {external[0]}: "
                      f"{external[1].name.lower()}")
@@ -160,42 +192,27 @@ def replay(log: RunLog, overrides: Mapping[str, Any] | None = None) -> ReplayRes
                              f"{states[i]['cycle']} (records lost): replay stops there")
                 states = states[:i]
                 break
-    last_torque, overrun = 0.0, False
+    overrun = False
     first: Mismatch | None = None
     bad = 0
     for s in states:
         k, t_ns = int(s["cycle"]), int(s["t_ns"])
-        fresh = bool(s["fresh"])
-        obs = Observation(t_ns, float(s["q_rad"]), float(s["theta_rad"]), float(s["q_d_rad"]),
-                          float(s["current_meas_permille"]), last_torque, fresh)
+        if logged_qd:
+            logged_qd[0] = float(s["q_d_rad"])
         if external is not None and external[0] == k:
-            guard.watchdog.latch(external[1], external[2], t_ns)
-        cmd = controller.step(obs)
-        safe = guard.apply(cmd, obs, Health(fresh=fresh, overrun=overrun))
-        st = safe.status
-        replayed: dict[str, Any] = {
-            "torque_request_nm": cmd.torque_nm,
-            "current_cmd_permille": safe.current_permille,
-            "torque_cmd_nm": safe.torque_nm,
-            "safety_status": "OK" if st.ok else "FAULT",
-            "fault_reason": None if st.reason is None
-            else f"{st.reason.name.lower()}: {st.detail}",
-        }
-        wrong = None
-        for name in COMPARED:
-            a, b = s.get(name), replayed[name]
-            same = a == b if name in ("safety_status", "fault_reason") else _bits_equal(a, b)
-            if not same:
-                wrong = name
-                break
+            cycle.guard.watchdog.latch(external[1], external[2], t_ns)
+        rec = cycle.step(k, float(s["q_rad"]), float(s["theta_rad"]),
+                         float(s["current_meas_permille"]),
+                         Health(fresh=bool(s["fresh"]), overrun=overrun), t_ns)
+        wrong = next((name for name in COMPARED if not _same(s.get(name), getattr(rec, name))),
+                     None)
         if wrong is not None:
             bad += 1
             if first is None:
-                a, b = s.get(wrong), replayed[wrong]
+                a, b = s.get(wrong), getattr(rec, wrong)
                 num = isinstance(b, float)
                 first = Mismatch(k, t_ns * 1e-9, wrong, a, float(b) if num else b,
-                                 b - a if num and a is not None else None)
-        last_torque = float(s["torque_cmd_nm"])
+                                 float(b) - float(a) if num and a is not None else None)
         t = log.timing.get(t_ns)
-        overrun = bool(t["overrun"]) if t is not None else False
+        overrun = bool(t["overrun"]) if t is not None else False  # the next cycle's input
     return ReplayResult(len(states), len(states) - bad, first, bad, over, notes)

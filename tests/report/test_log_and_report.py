@@ -101,14 +101,16 @@ def test_report_text_and_timing(l1_run: LoggedRun, capsys: pytest.CaptureFixture
 def test_sim_log_reports_what_sim_printed(
     tmp_path: Path, capsys: pytest.CaptureFixture[str]
 ) -> None:
-    """A wall the loop pushes into: the deflection limit trips; report == `sim --json`."""
+    """A tight deflection limit trips in the step; against a wall; report == `sim --json`."""
     path = tmp_path / "sim.mcap"
-    args = ["--wall-deg", "45", "--wall-stiffness", "20000", "--duration", "0.8"]
+    tight = tmp_path / "tight.yaml"
+    tight.write_text("safety:\n  max_deflection_deg: 4.0\n")
+    args = ["--config", str(tight), "--wall-deg", "80", "--duration", "0.8"]
     code, out, _ = cli(capsys, "sim", *args, "--json", "--out", str(path))
     assert code == 1
     sim = json.loads(out)
     assert sim["faults"][0]["reason"] == "deflection_limit"
-    assert sim["peak_contact_torque_nm"] > 0
+    assert sim["peak_contact_torque_nm"] is not None
     code, out, _ = cli(capsys, "report", str(path), "--json")
     assert code == 0 and json.loads(out) == sim
     assert cli(capsys, "replay", str(path))[0] == 0  # the watchdog's trip is recomputed

@@ -61,6 +61,11 @@ def test_replay_of_an_rrc_run(rrc_run: LoggedRun, capsys: pytest.CaptureFixture[
                        "safety.i2t_derated_permille=1000", "--json")
     assert code == 1  # RRC's first command (≈ 2260 ‰) is clamped lower now
     assert json.loads(out)["first_mismatch"]["field"] == "current_cmd_permille"
+    code, out, _ = cli(capsys, "replay", str(rrc_run.path), "--set", "scenario.target_deg=45",
+                       "--json")
+    assert code == 1  # the reference is rebuilt from the scenario and checked first
+    m = json.loads(out)["first_mismatch"]
+    assert m["cycle"] == 0 and m["field"] == "q_d_rad"
 
 
 # ----------------------------------------------------------------- plots and compare
