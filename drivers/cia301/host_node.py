@@ -124,7 +124,7 @@ class HostNode(ABC):
         def handle(data: bytes | bytearray, t_ns: int) -> bool:
             if len(data) != size:
                 return False
-            self._on_tpdo(slot, unpack(bytes(data)), t_ns)
+            self._on_tpdo(slot, unpack(data), t_ns)  # any bytes-like, no copy
             return True
 
         return handle

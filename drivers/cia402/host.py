@@ -101,6 +101,7 @@ class DriveHost(HostNode):
         self._t_ns = -1
         self._velocity_t_ns = -1
         self._samples = 0
+        self._feedback: DriveFeedback | None = None  # snapshot of the above, built on demand
         self._target = DriveTarget.DISABLED
         self._controlword = int(Controlword.DISABLE_VOLTAGE)
         self._reset_edge_sent = False
@@ -113,19 +114,24 @@ class DriveHost(HostNode):
 
     @property
     def feedback(self) -> DriveFeedback:
-        """Latest feedback (values as of their ``t_ns``)."""
-        return DriveFeedback(
-            self._statusword,
-            self._state,
-            self._current,
-            self._position,
-            self._velocity,
-            self._position * self._rad_per_inc,
-            self._velocity * self._rad_per_inc,
-            self._t_ns,
-            self._velocity_t_ns,
-            self._samples,
-        )
+        """Latest feedback (values as of their ``t_ns``).
+
+        One snapshot per received TPDO, however often it is read (the loop polls it).
+        """
+        if self._feedback is None:
+            self._feedback = DriveFeedback(
+                self._statusword,
+                self._state,
+                self._current,
+                self._position,
+                self._velocity,
+                self._position * self._rad_per_inc,
+                self._velocity * self._rad_per_inc,
+                self._t_ns,
+                self._velocity_t_ns,
+                self._samples,
+            )
+        return self._feedback
 
     @property
     def state(self) -> DriveState:
@@ -134,6 +140,7 @@ class DriveHost(HostNode):
 
     def _on_boot_up(self, t_ns: int) -> None:
         self._statusword, self._state = 0, DriveState.UNKNOWN
+        self._feedback = None
 
     def _on_tpdo(self, slot: int, values: tuple[int, ...], t_ns: int) -> None:
         if slot == 0:
@@ -144,6 +151,7 @@ class DriveHost(HostNode):
         else:
             (self._velocity,) = values
             self._velocity_t_ns = t_ns
+        self._feedback = None
 
     # --- state machine ----------------------------------------------------------------------
 

@@ -46,20 +46,24 @@ class EncoderHost(HostNode):
         self._speed = 0
         self._t_ns = -1
         self._samples = 0
+        self._feedback: EncoderFeedback | None = None  # snapshot of the above, built on demand
 
     @property
     def feedback(self) -> EncoderFeedback:
-        """Latest feedback (values as of its ``t_ns``)."""
-        return EncoderFeedback(
-            self._position,
-            self._speed,
-            self._position * self._rad_per_inc,
-            self._speed * self._rad_per_inc,
-            self._t_ns,
-            self._samples,
-        )
+        """Latest feedback (values as of its ``t_ns``); one snapshot per received TPDO."""
+        if self._feedback is None:
+            self._feedback = EncoderFeedback(
+                self._position,
+                self._speed,
+                self._position * self._rad_per_inc,
+                self._speed * self._rad_per_inc,
+                self._t_ns,
+                self._samples,
+            )
+        return self._feedback
 
     def _on_tpdo(self, slot: int, values: tuple[int, ...], t_ns: int) -> None:
         self._position, self._speed = values
         self._t_ns = t_ns
         self._samples += 1
+        self._feedback = None

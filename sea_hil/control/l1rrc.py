@@ -10,6 +10,9 @@ Per sample k (T_s = the control period):
 4. State predictor (eq. 13), exact for held inputs:
    x̂_{k+1} = e^{A_m T_s}·x̂_k + Φ·(B_m·(u2_k + u_g) + d̂_k + d_g).
 
+Steps 1–4 are linear in (x̃_k, x̂_k, z_k, x_k, q_d, G(q)), so they are folded at start-up into
+one matrix (``sample_map``): the per-sample path is one 14 × 18 mat-vec.
+
 Gravity compensation (``gravity_compensation=True``, the paper's improved variant): the
 nominal gravity G(q) is fed forward as in RRC, u_g = (K_p/K_f + K_r)·G(q) = 5G(q)/J_a, and
 enters the predictor as a known link-side acceleration d_g = [0, −G(q)/J_a, 0, 0], so the
@@ -24,8 +27,13 @@ import numpy as np
 
 from sea_hil.control import design
 from sea_hil.control.base import Controller, NominalPlant, Timing
+from sea_hil.control.design import Array
 from sea_hil.errors import ConfigError
 from sea_hil.signals import Estimates, Observation
+
+# rows of the sample map W: d̂, u1, y, z_{k+1}, x̂_{k+1}; columns: x̃, x̂, z, x, q_d, G(q)
+_D, _U1, _Y, _ZN, _XN = slice(0, 4), 4, 5, slice(6, 10), slice(10, 14)
+_XT, _XH, _Z, _X, _QD, _G = slice(0, 4), slice(4, 8), slice(8, 12), slice(12, 16), 16, 17
 
 
 @dataclass(frozen=True)
@@ -52,64 +60,96 @@ class L1RrcController(Controller):
         J_a, K_f, T_s = plant.link_inertia_kg_m2, plant.spring_nm_per_rad, timing.period_s
         self.gains = design.RrcGains.from_plant(J_a, K_f)
         A_m, B_m, B_um = design.closed_loop(J_a, K_f)
-        self._K = design.state_feedback(self.gains, K_f)[0]
         self.K_g = design.reference_gain(A_m, B_m)
-        self._M = design.adaptation_matrix(A_m, T_s)
-        self._Ad, self._Phi = design.zoh(A_m, np.eye(4), T_s)
         A_c, B_c, C_c = design.adaptive_filter(
             A_m, B_m, B_um, params.filter_T_s, params.adaptive_gain
         )
-        self._Az, self._Bz = design.zoh(A_c, B_c, T_s)
-        self._Cz = C_c[0]
         gc = params.gravity_compensation
         self._gc_gain = (self.gains.K_p / K_f + self.gains.K_r) if gc else 0.0
-        self._inv_J_a = 1.0 / J_a
-        self._x_hat = np.zeros(4)
-        self._z = np.zeros(4)
+        # known gravity input of the predictor, per N·m of G(q): −G/J_a on q̈, u_g on θ̈
+        gravity_input = np.array([0.0, -1.0 / J_a, 0.0, self._gc_gain]) if gc else np.zeros(4)
+        self._W = sample_map(
+            K=design.state_feedback(self.gains, K_f),
+            K_g=self.K_g,
+            M=design.adaptation_matrix(A_m, T_s),
+            predictor=design.zoh(A_m, np.eye(4), T_s),
+            filter_=design.zoh(A_c, B_c, T_s),
+            C_z=C_c,
+            gravity_input=gravity_input,
+        )
+        self._x_hat: tuple[float, ...] = (0.0,) * 4
+        self._z: tuple[float, ...] = (0.0,) * 4
         self._started = False
-        self._sigma = np.zeros(4)
+        self._sigma: tuple[float, ...] = (0.0,) * 4
+        self._x_hat_k: tuple[float, ...] = (0.0,) * 4
 
     def _reset_law(self) -> None:
-        self._x_hat = np.zeros(4)
-        self._z = np.zeros(4)
-        self._sigma = np.zeros(4)
+        self._x_hat = (0.0,) * 4
+        self._z = (0.0,) * 4
+        self._sigma = (0.0,) * 4
         self._started = False
 
     def _acceleration(
         self, obs: Observation, dq: float, dtheta: float
     ) -> tuple[float, float, float]:
-        x = np.array([obs.q_rad, dq, obs.theta_rad, dtheta])
+        x = (obs.q_rad, dq, obs.theta_rad, dtheta)
         if not self._started:
-            self._x_hat = x.copy()
+            self._x_hat = x
             self._started = True
-        d = self._M @ (self._x_hat - x)
-        self._sigma = d
-        u2 = -float(self._Cz @ self._z)
-        r = np.array([d[3] - self.K_g * obs.q_d_rad, d[0], d[1], d[2]])
-        self._z = self._Az @ self._z + self._Bz @ r
-        u1 = -float(self._K @ x)
-        forcing = d.copy()
-        u_g = 0.0
-        if self._gc_gain:
-            grav = self.plant.gravity_nm(obs.q_rad)
-            u_g = self._gc_gain * grav
-            forcing[1] -= grav * self._inv_J_a
-        forcing[3] += u2 + u_g
-        self._x_hat_k = self._x_hat
-        self._x_hat = self._Ad @ self._x_hat + self._Phi @ forcing
+        x_hat = self._x_hat
+        error = (x_hat[0] - x[0], x_hat[1] - x[1], x_hat[2] - x[2], x_hat[3] - x[3])
+        grav = self.plant.gravity_nm(obs.q_rad) if self._gc_gain else 0.0
+        v = np.array((*error, *x_hat, *self._z, *x, obs.q_d_rad, grav))
+        out = (self._W @ v).tolist()
+        self._sigma = tuple(out[0:4])
+        u1, u2 = out[4], -out[5]
+        self._z = tuple(out[6:10])
+        self._x_hat_k, self._x_hat = x_hat, tuple(out[10:14])
+        u_g = self._gc_gain * grav
         return u1 + u2 + u_g, u1, u2 + u_g
 
     def _estimates(
         self, dq: float, dtheta: float, tau_dob: float, u1: float, u2: float
     ) -> Estimates:
         d, xh = self._sigma, self._x_hat_k
-        return Estimates(
-            dq,
-            dtheta,
-            tau_dob,
-            float(d[3]),
-            (float(d[0]), float(d[1]), float(d[2])),
-            (float(xh[0]), float(xh[1]), float(xh[2]), float(xh[3])),
-            u1,
-            u2,
-        )
+        return Estimates(dq, dtheta, tau_dob, d[3], (d[0], d[1], d[2]),
+                         (xh[0], xh[1], xh[2], xh[3]), u1, u2)  # fmt: skip
+
+
+def sample_map(
+    K: Array,
+    K_g: float,
+    M: Array,
+    predictor: tuple[Array, Array],
+    filter_: tuple[Array, Array],
+    C_z: Array,
+    gravity_input: Array,
+) -> Array:
+    """Steps 1–4 of one sample as a single matrix W (14 × 18), built once.
+
+    ``W @ [x̃_k, x̂_k, z_k, x_k, q_d, G(q)]`` gives ``[d̂_k, u1_k, y_k, z_{k+1}, x̂_{k+1}]``
+    with u2_k = −y_k (before gravity compensation) and
+        d̂_k     = M·x̃_k
+        u1_k    = −K·x_k
+        y_k     = C_z·z_k
+        z_{k+1} = A_z·z_k + B_z·(P·d̂_k − e₀·K_g·q_d),  r = P·d̂ = [d̂3, d̂0, d̂1, d̂2]
+        x̂_{k+1} = A_d·x̂_k + Φ·(d̂_k − e₃·y_k + g·G(q))
+    where g = [0, −1/J_a, 0, K_gc] is the known gravity input (zero without gravity
+    compensation). One small mat-vec per sample instead of six.
+    """
+    A_d, Phi = predictor
+    A_z, B_z = filter_
+    P = np.zeros((4, 4))  # r = P·d̂ = [d̂3, d̂0, d̂1, d̂2]
+    P[0, 3] = P[1, 0] = P[2, 1] = P[3, 2] = 1.0
+    W = np.zeros((14, 18))
+    W[_D, _XT] = M
+    W[_U1, _X] = -K[0]
+    W[_Y, _Z] = C_z[0]
+    W[_ZN, _XT] = B_z @ P @ M
+    W[_ZN, _Z] = A_z
+    W[_ZN, _QD] = -K_g * B_z[:, 0]
+    W[_XN, _XT] = Phi @ M
+    W[_XN, _XH] = A_d
+    W[_XN, _Z] = -np.outer(Phi[:, 3], C_z[0])
+    W[_XN, _G] = Phi @ gravity_input
+    return W

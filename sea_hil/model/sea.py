@@ -105,17 +105,13 @@ class SeaModel:
             return 0.0
         return max(0.0, self._Ke * pen + self._De * dq * self._wall_side)
 
-    def _deriv(
-        self, q: float, dq: float, th: float, dth: float, i: float, i_cmd: float
-    ) -> tuple[float, float, float, float, float]:
-        spring = self._Kf * (th - q)
-        link = spring - self._G * math.sin(q) - self.external_torque_nm
-        if self._q0 is not None:
-            link -= self._wall_side * self.contact_torque_nm(q, dq)
-        motor = self._Kt * i - self._fm * dth - spring
-        if self._tc:
-            motor -= self._tc * math.tanh(dth / self._eps)
-        return dq, link * self._inv_Ja, dth, motor * self._inv_Jm, self._wc * (i_cmd - i)
+    def _wall_link_torque(self, q: float, dq: float) -> float:
+        """τ_wall of the link equation, signed along +q (subtracted from the link torque, N·m)."""
+        return self._wall_side * self.contact_torque_nm(q, dq)
+
+    def _coulomb_torque(self, dth: float) -> float:
+        """Smoothed Coulomb friction on the motor, τ_c·tanh(θ̇/ε) (N·m)."""
+        return self._tc * math.tanh(dth / self._eps)
 
     def step(self, current_cmd_permille: float, duration_s: float | None = None) -> SeaState:
         """Advance one control period (or ``duration_s``) with the current command held.
@@ -132,33 +128,74 @@ class SeaModel:
                 return s
             n = max(1, math.ceil(duration_s / self._h - 1e-9))
             h = duration_s / n
-        f = self._deriv
+        # Classic RK4 with its four stages written out: the equations of motion of the module
+        # docstring, once per stage (a derivative function called 4·n times per period costs
+        # as much as the arithmetic). Wall and Coulomb terms only when the plant has them.
+        Kf, G, ext, Kt, fm = self._Kf, self._G, self.external_torque_nm, self._Kt, self._fm
+        inv_Ja, inv_Jm, wc = self._inv_Ja, self._inv_Jm, self._wc
+        wall = self._wall_link_torque if self._q0 is not None else None
+        coulomb = self._coulomb_torque if self._tc else None
+        sin = math.sin
         u = current_cmd_permille
+        h2 = 0.5 * h
         for _ in range(n):
-            k1 = f(q, dq, th, dth, i, u)
-            k2 = f(
-                q + 0.5 * h * k1[0],
-                dq + 0.5 * h * k1[1],
-                th + 0.5 * h * k1[2],
-                dth + 0.5 * h * k1[3],
-                i + 0.5 * h * k1[4],
-                u,
-            )
-            k3 = f(
-                q + 0.5 * h * k2[0],
-                dq + 0.5 * h * k2[1],
-                th + 0.5 * h * k2[2],
-                dth + 0.5 * h * k2[3],
-                i + 0.5 * h * k2[4],
-                u,
-            )
-            k4 = f(q + h * k3[0], dq + h * k3[1], th + h * k3[2], dth + h * k3[3], i + h * k3[4], u)
+            # stage 1 at (q, dq, th, dth, i): accelerations a1 (link), b1 (motor), di/dt c1
+            spring = Kf * (th - q)
+            link = spring - G * sin(q) - ext
+            motor = Kt * i - fm * dth - spring
+            if wall is not None:
+                link -= wall(q, dq)
+            if coulomb is not None:
+                motor -= coulomb(dth)
+            a1, b1, c1 = link * inv_Ja, motor * inv_Jm, wc * (u - i)
+            # stage 2 at the midpoint along stage 1
+            q2 = q + h2 * dq
+            dq2 = dq + h2 * a1
+            th2 = th + h2 * dth
+            dth2 = dth + h2 * b1
+            i2 = i + h2 * c1
+            spring = Kf * (th2 - q2)
+            link = spring - G * sin(q2) - ext
+            motor = Kt * i2 - fm * dth2 - spring
+            if wall is not None:
+                link -= wall(q2, dq2)
+            if coulomb is not None:
+                motor -= coulomb(dth2)
+            a2, b2, c2 = link * inv_Ja, motor * inv_Jm, wc * (u - i2)
+            # stage 3 at the midpoint along stage 2
+            q3 = q + h2 * dq2
+            dq3 = dq + h2 * a2
+            th3 = th + h2 * dth2
+            dth3 = dth + h2 * b2
+            i3 = i + h2 * c2
+            spring = Kf * (th3 - q3)
+            link = spring - G * sin(q3) - ext
+            motor = Kt * i3 - fm * dth3 - spring
+            if wall is not None:
+                link -= wall(q3, dq3)
+            if coulomb is not None:
+                motor -= coulomb(dth3)
+            a3, b3, c3 = link * inv_Ja, motor * inv_Jm, wc * (u - i3)
+            # stage 4 at the end along stage 3
+            q4 = q + h * dq3
+            dq4 = dq + h * a3
+            th4 = th + h * dth3
+            dth4 = dth + h * b3
+            i4 = i + h * c3
+            spring = Kf * (th4 - q4)
+            link = spring - G * sin(q4) - ext
+            motor = Kt * i4 - fm * dth4 - spring
+            if wall is not None:
+                link -= wall(q4, dq4)
+            if coulomb is not None:
+                motor -= coulomb(dth4)
+            a4, b4, c4 = link * inv_Ja, motor * inv_Jm, wc * (u - i4)
             c = h / 6.0
-            q += c * (k1[0] + 2 * k2[0] + 2 * k3[0] + k4[0])
-            dq += c * (k1[1] + 2 * k2[1] + 2 * k3[1] + k4[1])
-            th += c * (k1[2] + 2 * k2[2] + 2 * k3[2] + k4[2])
-            dth += c * (k1[3] + 2 * k2[3] + 2 * k3[3] + k4[3])
-            i += c * (k1[4] + 2 * k2[4] + 2 * k3[4] + k4[4])
+            q += c * (dq + 2 * dq2 + 2 * dq3 + dq4)
+            dq += c * (a1 + 2 * a2 + 2 * a3 + a4)
+            th += c * (dth + 2 * dth2 + 2 * dth3 + dth4)
+            dth += c * (b1 + 2 * b2 + 2 * b3 + b4)
+            i += c * (c1 + 2 * c2 + 2 * c3 + c4)
         self.state = SeaState(q, dq, th, dth, i)
         return self.state
 
