@@ -198,6 +198,25 @@ def backend(request: pytest.FixtureRequest) -> Iterator[Backend]:
     yield from (_netns_backend() if request.param == "udp" else _vcan_backend())
 
 
+def wait_for_frame(
+    listener: Proc,
+    can_id: int,
+    data: bytes | None = None,
+    count: int = 1,
+    timeout_s: float = 20.0,
+) -> list[Frame]:
+    """Wait until the listener has seen ``count`` frames with this id (and data)."""
+    deadline = time.monotonic() + timeout_s * SLOW
+    while True:
+        frames = parse_candump(list(listener.stdout_lines))
+        hits = [f for f in frames if f.can_id == can_id and (data is None or f.data == data)]
+        if len(hits) >= count:
+            return frames
+        if time.monotonic() > deadline:
+            raise AssertionError(f"listener saw {len(hits)} of {count} frames 0x{can_id:03X}")
+        time.sleep(0.02)
+
+
 def write_config(tmp_path: Path, text: str) -> str:
     path = tmp_path / "test.yaml"
     path.write_text(text)

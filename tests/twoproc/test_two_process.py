@@ -9,7 +9,6 @@ from __future__ import annotations
 import json
 import math
 import signal
-import time
 from pathlib import Path
 
 import pytest
@@ -17,7 +16,15 @@ import pytest
 from sea_hil.config import load_config, override
 from sea_hil.sim import simulate
 
-from .conftest import IN_VM, SEA_HIL, SLOW, Backend, parse_candump, write_config
+from .conftest import (
+    IN_VM,
+    SEA_HIL,
+    SLOW,
+    Backend,
+    parse_candump,
+    wait_for_frame,
+    write_config,
+)
 
 DURATION_S = 0.6 if IN_VM else 2.0
 STEP_CASES = (
@@ -80,7 +87,7 @@ def test_bring_up_frames_on_the_wire(backend: Backend, tmp_path: Path) -> None:
     listener = backend.listen()
     emu = backend.emulate("--lockstep")
     code, _ = backend.run_json("--lockstep", "--controller", "rrc", "--duration", "0.2")
-    time.sleep(0.3 * SLOW)
+    wait_for_frame(listener, NMT, bytes([0x02, 0x02]))  # the NMT stop of the encoder
     emu.stop()
     listener.stop()
     assert code == 0
@@ -117,6 +124,7 @@ def test_bring_up_frames_on_the_wire(backend: Backend, tmp_path: Path) -> None:
 def test_emulator_killed_latches_stale_feedback(backend: Backend, tmp_path: Path) -> None:
     # stale feedback (3 × 0.2 s) must show before the heartbeat consumer's 2 s
     cfg = write_config(tmp_path, "can:\n  feedback_timeout_s: 0.2\n  heartbeat_timeout_ms: 2000\n")
+    listener = backend.listen()
     emu = backend.emulate("--lockstep")
     run = backend.start(
         [
@@ -134,8 +142,9 @@ def test_emulator_killed_latches_stale_feedback(backend: Backend, tmp_path: Path
         ],
         ready=False,
     )
-    time.sleep(2.0 * SLOW)
+    wait_for_frame(listener, 0x201, count=50, timeout_s=60)  # the loop is running
     emu.stop(signal.SIGKILL)
+    listener.stop()
     code = run.popen.wait(timeout=60 * SLOW)
     out = json.loads("\n".join(run.stdout_lines) or run.popen.stdout.read())  # type: ignore[union-attr]
     assert code == 1
@@ -146,13 +155,14 @@ def test_emulator_killed_latches_stale_feedback(backend: Backend, tmp_path: Path
 
 def test_controller_killed_drive_quick_stops(backend: Backend) -> None:
     listener = backend.listen()
-    emu = backend.emulate()  # real time: the drive watches the controller's heartbeat
+    emu = backend.emulate("--lockstep")  # heartbeats are on the wall clock in any mode
     run = backend.start(
         [
             *SEA_HIL,
             "run",
             "--bus",
             backend.bus,
+            "--lockstep",
             "--no-log",
             "--controller",
             "rrc",
@@ -161,9 +171,9 @@ def test_controller_killed_drive_quick_stops(backend: Backend) -> None:
         ],
         ready=False,
     )
-    time.sleep(3.0 * SLOW)
+    wait_for_frame(listener, 0x201, count=50, timeout_s=60)
     run.stop(signal.SIGKILL)
-    time.sleep(1.0 * SLOW)
+    wait_for_frame(listener, 0x81, timeout_s=10)  # the drive's EMCY
     status = backend.sea_hil("status", "--bus", backend.bus, "--json", "--listen", "0.3")
     emu.stop()
     listener.stop()
@@ -196,9 +206,9 @@ def test_sigint_leaves_drive_disabled_and_stopped(backend: Backend) -> None:
         ],
         ready=False,
     )
-    time.sleep(3.0 * SLOW)
+    wait_for_frame(listener, 0x201, count=50, timeout_s=60)
     code = run.stop(signal.SIGINT)
-    time.sleep(0.5 * SLOW)
+    wait_for_frame(listener, NMT, bytes([0x02, 0x02]))
     emu.stop()
     listener.stop()
     assert code == 130
@@ -219,7 +229,7 @@ def test_status_and_estop(backend: Backend) -> None:
     emu = backend.emulate()
     status = backend.sea_hil("status", "--bus", backend.bus, "--json", "--listen", "0.5")
     estop = backend.sea_hil("estop", "--bus", backend.bus, "--json")
-    time.sleep(0.3 * SLOW)
+    wait_for_frame(listener, NMT, bytes([0x02, 0x00]))
     emu.stop()
     listener.stop()
     assert status.returncode == 0, status.stderr
