@@ -9,6 +9,7 @@ from sea_hil.control.base import Controller, NominalPlant, Timing
 from sea_hil.control.l1rrc import L1Params, L1RrcController
 from sea_hil.control.rrc import RrcController
 from sea_hil.model.sea import SeaModel, SeaParams
+from sea_hil.safety.collision import CollisionMonitor, CollisionParams, Detector
 from sea_hil.safety.guard import Guard
 from sea_hil.safety.limiter import CurrentLimiter
 from sea_hil.safety.watchdog import Watchdog, WatchdogLimits
@@ -41,8 +42,16 @@ def make_controller(cfg: Config) -> Controller:
 
 
 def sea_params(cfg: Config) -> SeaParams:
+    """The true plant; a ``wall=`` item of ``faults.spec`` replaces ``plant.wall``."""
     p = cfg.plant
     w = p.wall
+    wall_deg, wall_ke = w.position_deg, w.stiffness_nm_per_rad
+    if cfg.faults.spec.strip():
+        from sea_hil.runtime.faults import plan_of
+
+        spec_wall = plan_of(cfg).wall
+        if spec_wall is not None:
+            wall_deg, wall_ke = spec_wall
     return SeaParams(
         motor_inertia_kg_m2=p.motor_inertia_kg_m2,
         nominal_link_inertia_kg_m2=p.link_inertia_kg_m2,
@@ -54,15 +63,27 @@ def sea_params(cfg: Config) -> SeaParams:
         viscous_friction_nm_s_per_rad=p.viscous_friction_nm_s_per_rad,
         coulomb_friction_nm=p.coulomb_friction_nm,
         current_loop_bandwidth_rad_s=p.current_loop_bandwidth_rad_s,
-        wall_position_rad=None if w.position_deg is None else math.radians(w.position_deg),
-        wall_stiffness_nm_per_rad=w.stiffness_nm_per_rad,
+        wall_position_rad=None if wall_deg is None else math.radians(wall_deg),
+        wall_stiffness_nm_per_rad=wall_ke,
         wall_damping_nm_s_per_rad=w.damping_nm_s_per_rad,
     )
 
 
 def make_model(cfg: Config) -> SeaModel:
-    """The true plant, at rest at its initial position (holding its own gravity)."""
+    """The true plant, at rest at its initial position (holding its own gravity).
+
+    With ``load=KG@T`` items in ``faults.spec`` the load changes at those times (the same
+    model serves ``sim`` and the emulator, so both see the same plant).
+    """
     model = SeaModel(sea_params(cfg), cfg.controller.period_s, cfg.plant.substeps)
+    if cfg.faults.spec.strip():
+        from sea_hil.runtime.faults import ScheduledSeaModel, load_changes, plan_of
+
+        loads = load_changes(plan_of(cfg))
+        if loads:
+            model = ScheduledSeaModel(
+                sea_params(cfg), cfg.controller.period_s, cfg.plant.substeps, loads
+            )
     model.reset(model.static_state(math.radians(cfg.plant.initial_position_deg)))
     return model
 
@@ -80,6 +101,8 @@ def make_guard(cfg: Config, realtime: bool = False) -> Guard:
         link_min_rad=math.radians(s.link_min_deg),
         link_max_rad=math.radians(s.link_max_deg),
         max_link_speed_rad_s=math.radians(s.max_link_speed_dps),
+        frozen_cycles=s.frozen_feedback_cycles,
+        frozen_travel_rad=math.radians(s.frozen_travel_deg),
     )
     limiter = CurrentLimiter(
         limit_permille=s.current_limit_permille,
@@ -94,4 +117,39 @@ def make_guard(cfg: Config, realtime: bool = False) -> Guard:
         limiter,
         cfg.plant.torque_constant_nm_per_permille,
         cfg.controller.period_s,
+        make_collision_monitor(cfg),
+    )
+
+
+def make_collision_monitor(cfg: Config) -> CollisionMonitor | None:
+    """The collision monitor of ``cfg.collision`` (None when disabled): σ̂22 for L1-RRC, the
+    momentum residual for RRC, on the nominal plant the controller assumes."""
+    c, p = cfg.collision, cfg.plant
+    if not c.enabled:
+        return None
+    kind = cfg.controller.kind
+    return CollisionMonitor(
+        CollisionParams(
+            period_s=cfg.controller.period_s,
+            motor_inertia_kg_m2=p.motor_inertia_kg_m2,
+            link_inertia_kg_m2=p.link_inertia_kg_m2,
+            spring_nm_per_rad=p.spring_stiffness_nm_per_rad,
+            gravity_torque_nm=p.gravity_torque_nm,
+            sigma_includes_gravity=kind == "l1rrc",
+            compliant_override=kind != "rrc",  # RRC is its own compliant mode
+            stop=c.reaction == "stop",
+            detector=Detector.RESIDUAL if kind == "rrc" else Detector.SIGMA,
+            threshold_nm=c.threshold_nm,
+            confirm_cycles=c.confirm_cycles,
+            release_nm=c.release_nm,
+            min_load_ratio=c.min_load_ratio,
+            max_load_ratio=c.max_load_ratio,
+            filter_rad_s=c.sigma_filter_rad_s,
+            residual_gain_rad_s=c.residual_gain_rad_s,
+            contact_current_permille=c.contact_current_permille,
+            retreat_speed_rad_s=math.radians(c.retreat_speed_dps),
+            release_time_s=c.release_time_s,
+            approach_speed_rad_s=math.radians(c.approach_speed_dps),
+            max_retreat_rad=math.radians(c.max_retreat_deg),
+        )
     )

@@ -55,6 +55,26 @@ def add_controller_args(p: argparse.ArgumentParser) -> None:
     p.add_argument("--duration", type=float, metavar="S", help="run length in seconds")
 
 
+def add_faults_arg(p: argparse.ArgumentParser, sides: str) -> None:
+    p.add_argument(
+        "--faults", metavar="SPEC",
+        help=f"inject faults ({sides}): comma-separated NAME[=VALUE][@START_S[+DURATION_S]], "
+        "e.g. 'wall=45:5000,load=3@1' (plant), 'drop=0.01,delay=2@1+0.1,freeze=link@1,"
+        "noise=3,emcy=0x2310@1,hbstop=drive@1' (emulator), 'enobufs=0.05,rxerror@1' (host), "
+        "'seed=7'; see sea_hil/runtime/faults.py",
+    )
+
+
+def check_faults(cfg: Config, command: str) -> None:
+    """Exit 2 for faults this command cannot apply (they belong to another process)."""
+    if not cfg.faults.spec.strip():
+        return
+    from sea_hil.runtime.faults import Side, check_sides, plan_of
+
+    sides = {"sim": (Side.PLANT,), "emulate": (Side.PLANT, Side.EMULATOR), "run": (Side.HOST,)}
+    check_sides(plan_of(cfg), sides[command], f"sea-hil {command}")
+
+
 def add_bus_arg(p: argparse.ArgumentParser, required: bool = True) -> None:
     p.add_argument(
         "--bus", metavar="IFACE:CHANNEL", required=required,
@@ -106,6 +126,7 @@ def resolve_config(args: argparse.Namespace) -> Config:
         "filter_T": "controller.l1.filter_T_s",
         "wall_deg": "plant.wall.position_deg",
         "wall_stiffness": "plant.wall.stiffness_nm_per_rad",
+        "faults": "faults.spec",
     }
     for attr, key in pairs.items():
         value = getattr(args, attr, None)
@@ -124,9 +145,11 @@ def cmd_config_check(args: argparse.Namespace) -> int:
 
 
 def cmd_sim(args: argparse.Namespace) -> int:
+    from sea_hil.cycle import collision_events
     from sea_hil.sim import simulate
 
     cfg = resolve_config(args)
+    check_faults(cfg, "sim")
     if args.compare:
         rows = compare_runs(cfg)
         print(to_json(rows) if args.json else compare_table(rows))
@@ -134,6 +157,7 @@ def cmd_sim(args: argparse.Namespace) -> int:
     path = log_path(args, "sim")
     result = simulate(cfg)
     m = result.metrics()
+    collisions = collision_events(result.records)
     if path is not None:
         from sea_hil.runtime.session import open_recorder, record_sim
 
@@ -150,6 +174,8 @@ def cmd_sim(args: argparse.Namespace) -> int:
               f"{cfg.scenario.trajectory} to {cfg.scenario.target_deg:g}°, "
               f"{cfg.scenario.duration_s:g} s")
         print(metrics_table(m))
+        for c in collisions:
+            print(f"  {c['t_s']:.3f} s: {c['event']}")
     return EXIT_FAULT if m["faults"] else EXIT_OK
 
 
@@ -181,6 +207,7 @@ def cmd_emulate(args: argparse.Namespace) -> int:
     from sea_hil.runtime.session import stop_on_signals
 
     cfg = resolve_config(args)
+    check_faults(cfg, "emulate")
     spec = bus_spec(args, cfg)
     bus = open_bus(spec)
     stop: list[str] = []
@@ -201,6 +228,9 @@ def cmd_emulate(args: argparse.Namespace) -> int:
         bus.shutdown()
     print(f"sea-hil emulate: stopped ({stop[0] if stop else 'done'}), {emu.stats.syncs} SYNCs, "
           f"{emu.plant.steps} plant periods", file=sys.stderr)
+    if emu.faults is not None:
+        injected = ", ".join(f"{k} {v}" for k, v in vars(emu.faults.stats).items() if v)
+        print(f"sea-hil emulate: faults injected: {injected or 'none yet'}", file=sys.stderr)
     return EXIT_OK
 
 
@@ -216,6 +246,7 @@ def cmd_run(args: argparse.Namespace) -> int:
     )
 
     cfg = resolve_config(args)
+    check_faults(cfg, "run")
     if args.trajectory:
         cfg = apply_trajectory(cfg, args.trajectory)
     spec = bus_spec(args, cfg)
@@ -406,6 +437,7 @@ def build_parser() -> argparse.ArgumentParser:
     add_config_arg(sp)
     add_controller_args(sp)
     add_plant_args(sp)
+    add_faults_arg(sp, "plant side only: wall, load")
     sp.add_argument("--compare", action="store_true",
                     help="RRC against L1-RRC (and L1-RRC-GC) at 0.75, 1.5 and 2.25 kg")
     sp.add_argument("--json", action="store_true", help="print one JSON object (a list with "
@@ -420,6 +452,7 @@ def build_parser() -> argparse.ArgumentParser:
     add_config_arg(ep)
     add_bus_arg(ep)
     add_plant_args(ep)
+    add_faults_arg(ep, "plant and emulated devices")
     ep.add_argument("--lockstep", action="store_true",
                     help="advance the plant exactly one period per SYNC (deterministic); "
                     "default: integrate up to wall-clock time")
@@ -436,6 +469,7 @@ def build_parser() -> argparse.ArgumentParser:
     add_config_arg(rp)
     add_bus_arg(rp)
     add_controller_args(rp)
+    add_faults_arg(rp, "host side: enobufs, rxerror")
     rp.add_argument("--trajectory", metavar="SPEC",
                     help="step:DEG, ramp[:DEG[:DPS]], sine[:AMPL_DEG[:HZ]] or a CSV file "
                     "(t_s,q_d_deg); default: the scenario's step")

@@ -24,6 +24,7 @@ from sea_hil.errors import ConfigError
 
 ControllerKind = Literal["rrc", "l1rrc", "l1rrc-gc"]
 TrajectoryKind = Literal["step", "ramp", "sine", "file"]
+CollisionReaction = Literal["comply", "stop"]
 
 
 def _range(lo: float | None = None, hi: float | None = None, *, open_lo: bool = False) -> Any:
@@ -111,6 +112,47 @@ class SafetyConfig:
     link_min_deg: float = -200.0
     link_max_deg: float = 200.0
     max_link_speed_dps: float = _f(1500.0, **POSITIVE)
+    # Frozen encoder: one position bit-identical this many fresh cycles while the other moved
+    frozen_feedback_cycles: int = _f(20, lo=2, hi=100000)
+    frozen_travel_deg: float = _f(3.0, **POSITIVE)
+
+
+@dataclass(frozen=True)
+class CollisionConfig:
+    """Collision detection and reaction (sea_hil/safety/collision.py), on by default.
+
+    Detector: −J_a·σ̂22 (less the nominal gravity) for L1-RRC, a momentum residual for RRC;
+    contact when it lies more than ``threshold_nm`` outside what a load between
+    ``min_load_ratio`` and ``max_load_ratio`` times the nominal explains. Reaction
+    ``comply``: L1-RRC's adaptive law off for the rest of the run (RRC drives the motor),
+    reference clamped at the contact and backed off, current limited, slow re-approach after
+    ``release_time_s`` without contact; ``stop``: latch a fault (zero current, quick stop).
+    """
+
+    enabled: bool = True
+    reaction: CollisionReaction = "comply"
+    threshold_nm: float = _f(15.0, **POSITIVE)
+    confirm_cycles: int = _f(3, lo=1, hi=1000)  # samples in a row above the threshold
+    release_nm: float = _f(5.0, **POSITIVE)
+    # free motion with a true load of min..max times the nominal one is never a contact
+    min_load_ratio: float = _f(0.5, lo=0.05, hi=1.0)
+    max_load_ratio: float = _f(1.5, lo=1.0, hi=20.0)
+    sigma_filter_rad_s: float = _f(200.0, **POSITIVE)  # low-pass of −J_a·σ̂22
+    residual_gain_rad_s: float = _f(100.0, **POSITIVE)  # K_o of the momentum residual (RRC)
+    # current limit while in contact (the lower of this and safety.current_limit_permille)
+    contact_current_permille: float = _f(300.0, **POSITIVE)
+    retreat_speed_dps: float = _f(20.0, **NONNEG)
+    max_retreat_deg: float = _f(15.0, **NONNEG)
+    release_time_s: float = _f(1.0, **NONNEG)
+    approach_speed_dps: float = _f(10.0, **POSITIVE)
+
+
+@dataclass(frozen=True)
+class FaultsConfig:
+    """Fault injection (sea_hil/runtime/faults.py); empty: none. ``--faults SPEC`` sets it."""
+
+    spec: str = ""  # e.g. "drop=0.01,emcy=0x2310@1.5,wall=45:5000,load=2.25@1"
+    seed: int = _f(1, lo=0, hi=2**63 - 1)
 
 
 @dataclass(frozen=True)
@@ -153,9 +195,11 @@ class Config:
     encoders: EncoderConfig = field(default_factory=EncoderConfig)
     controller: ControllerConfig = field(default_factory=ControllerConfig)
     safety: SafetyConfig = field(default_factory=SafetyConfig)
+    collision: CollisionConfig = field(default_factory=CollisionConfig)
     scenario: ScenarioConfig = field(default_factory=ScenarioConfig)
     can: CanConfig = field(default_factory=CanConfig)
     bus: BusConfig = field(default_factory=BusConfig)
+    faults: FaultsConfig = field(default_factory=FaultsConfig)
 
 
 # --------------------------------------------------------------------------- loading
@@ -358,4 +402,17 @@ def validate(cfg: Config, source: str) -> Config:
         )
     if sc.trajectory == "file" and not sc.file:
         raise ConfigError(f"{source}: scenario.file: required when scenario.trajectory is 'file'")
+    co = cfg.collision
+    if co.release_nm >= co.threshold_nm:
+        raise ConfigError(
+            f"{source}: collision.release_nm: must be below collision.threshold_nm "
+            f"({co.threshold_nm:g} N·m)"
+        )
+    if cfg.faults.spec.strip():
+        from sea_hil.runtime.faults import FaultSpecError, parse_faults  # imports python-can
+
+        try:
+            parse_faults(cfg.faults.spec)
+        except FaultSpecError as exc:
+            raise ConfigError(f"{source}: faults.spec: {exc}") from None
     return cfg

@@ -6,7 +6,9 @@ No I/O here: the caller gets the sample and sends the SafeCommand.
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
+from typing import Any
 
 from sea_hil.control.base import Controller
 from sea_hil.safety.guard import Guard, Health, SafeCommand
@@ -91,6 +93,18 @@ class CycleRecord:
         return lim.limit_permille / lim.rated_limit_permille
 
     @property
+    def collision_state(self) -> str:
+        """``free``, ``contact`` or ``recover`` (``off`` without a collision monitor)."""
+        c = self.safe.status.collision
+        return "off" if c is None else c.state.value
+
+    @property
+    def contact_torque_estimate_nm(self) -> float:
+        """The collision monitor's external link torque estimate τ̂, N·m (NaN: none)."""
+        c = self.safe.status.collision
+        return math.nan if c is None else c.torque_nm
+
+    @property
     def safety_status(self) -> str:
         return "OK" if self.safe.status.ok else "FAULT"
 
@@ -143,12 +157,13 @@ class ControlCycle:
             self._held = (q_rad, theta_rad)
         else:
             q_rad, theta_rad = self._held
-        q_d = self.reference(t_ns * 1e-9)
+        q_d = self.guard.reference(self.reference(t_ns * 1e-9))  # collision reaction: clamp
         obs = Observation(
             t_ns, q_rad, theta_rad, q_d, current_permille, self._last_torque, health.fresh
         )
         cmd = self.controller.step(obs)
-        safe = self.guard.apply(cmd, obs, health)
+        estimates = self.controller.estimates()
+        safe = self.guard.apply(cmd, obs, health, estimates)
         self._last_torque = safe.torque_nm
         return CycleRecord(
             k,
@@ -160,6 +175,19 @@ class ControlCycle:
             cmd.torque_nm,
             self._kf * (theta_rad - q_rad),
             health.fresh,
-            self.controller.estimates(),
+            estimates,
             safe,
         )
+
+
+def collision_events(records: list[CycleRecord]) -> list[dict[str, Any]]:
+    """The collision monitor's transitions of a run (cycle, t_s, state, torque_nm, event)."""
+    out: list[dict[str, Any]] = []
+    for r in records:
+        c = r.safe.status.collision
+        if c is not None and c.event is not None:
+            out.append({
+                "cycle": r.cycle, "t_s": r.t_ns * 1e-9, "state": c.state.value,
+                "torque_nm": c.torque_nm, "event": c.event,
+            })
+    return out

@@ -57,6 +57,8 @@ ENABLE_TIMEOUT_NS = 2_000 * MS  # bring-up: OPERATION ENABLED within 2 s
 DISABLE_TIMEOUT_NS = 500 * MS  # bring-down: SWITCH ON DISABLED within 0.5 s
 QUICK_STOP_CYCLES = 20  # after a trip: cycles of quick-stop controlword before bring-down
 SEND_RETRIES = 3
+SEND_RETRY_BUDGET_NS = 200_000  # real time: retries of one frame end this long after the first
+SEND_RETRY_PAUSE_S = 20e-6  # real time: let the TX queue drain a little between attempts
 LOST_AFTER = 2  # periods after which an unanswered SYNC's TPDO is presumed lost
 
 
@@ -96,6 +98,15 @@ class RunResult:
     identities: dict[str, DeviceIdentity] = field(default_factory=dict)
     events: list[str] = field(default_factory=list)
     wall_s: float = 0.0
+
+
+def _write_off(need: int, have: int, late: int) -> tuple[int, int]:
+    """Samples still owed by earlier SYNCs (``need`` > ``have``) are written off once they
+    have been outstanding for more than LOST_AFTER cycles; returns (need, late cycles)."""
+    if need <= have:
+        return have, 0
+    late += 1
+    return (have, 0) if late > LOST_AFTER else (need, late)
 
 
 class ControllerNode:
@@ -145,6 +156,21 @@ class ControllerNode:
         self._t0_wall = options.wall_ns()
         self._channels = add_sea_channels(options.recorder) if options.recorder else None
         self._log_frames = options.recorder is not None
+        # Run-loop robustness: a receive failure latches BUS_ERROR; so do cyclic sends that
+        # keep failing (after retries) for stale_feedback_cycles cycles in a row.
+        self._in_run = False
+        self._sync_sent = True
+        self._last_send_error = ""
+        self._rx_error: str | None = None
+        self._send_error: str | None = None  # the last failed send of this cycle
+        if cfg.faults.spec.strip():
+            from sea_hil.runtime.faults import wrap_host_bus
+
+            self.bus = wrap_host_bus(cfg, bus, self._run_time_ns)
+
+    def _run_time_ns(self) -> int | None:
+        """Time of the run (cycle clock) inside the loop, None outside (fault injection)."""
+        return self.clock.now_ns() if self._in_run else None
 
     # --- control from outside (signal handlers) -------------------------------------------
     def request_stop(self, reason: str) -> None:
@@ -157,17 +183,31 @@ class ControllerNode:
         return self.opt.wall_ns() - self._t0_wall
 
     def _send(self, msg: can.Message) -> bool:
-        """Send with a few retries (e.g. ENOBUFS); a persistent failure is counted, not raised."""
+        """Send with a few retries (e.g. ENOBUFS); a persistent failure is counted, not raised.
+
+        Retries stay within the cycle: at most SEND_RETRIES attempts, and in real time at most
+        SEND_RETRY_BUDGET_NS after the first, with a short pause for the TX queue to drain.
+        ``send_retries`` counts the extra attempts, ``send_errors`` the frames given up.
+        """
+        t_first = 0 if self.opt.lockstep else time.monotonic_ns()
+        error: can.CanError | None = None
         for attempt in range(SEND_RETRIES):
+            if attempt:
+                self.result.bus.send_retries += 1
             try:
                 self.bus.send(msg)
                 self.result.bus.tx(msg.dlc)
                 if self._log_frames:
                     self._put_frame(msg, False)
                 return True
-            except can.CanError:
-                self.result.bus.send_retries += attempt > 0
+            except can.CanError as exc:
+                error = exc
+                if not self.opt.lockstep:
+                    if time.monotonic_ns() - t_first > SEND_RETRY_BUDGET_NS:
+                        break
+                    time.sleep(SEND_RETRY_PAUSE_S)
         self.result.bus.send_errors += 1
+        self._send_error = f"cannot send 0x{msg.arbitration_id:03X}: {error}"
         return False
 
     def _send_or_raise(self, msg: can.Message) -> None:
@@ -198,12 +238,22 @@ class ControllerNode:
             t = max(0, self.clock.now_ns() if t_ns is None else t_ns)
             self.opt.recorder.put(self._channels.events, t, LogEvent(t, int(level), text))
 
+    def _receive_failed(self, exc: Exception) -> None:
+        """In the loop a receive failure latches a fault (health.bus_error); else it raises."""
+        text = f"{self.bus.channel_info}: receive failed: {type(exc).__name__}: {exc}"
+        if not self._in_run:
+            raise BusError(text) from exc
+        if self._rx_error is None:
+            self._rx_error = text
+
     def _drain(self) -> None:
+        if self._rx_error is not None:
+            return  # the receive path failed: nothing more is read this run
         try:
             while (msg := self.bus.recv(timeout=0)) is not None:
                 self._dispatch(msg)
-        except can.CanError as exc:
-            raise BusError(f"{self.bus.channel_info}: receive failed: {exc}") from exc
+        except Exception as exc:  # anything: a dead receive path must not pass silently
+            self._receive_failed(exc)
 
     def _idle(self) -> None:
         if self.opt.on_idle is not None:
@@ -215,9 +265,15 @@ class ControllerNode:
             self._send(beat)
 
     def _sync(self) -> int:
-        """SYNC (and the heartbeat when due); returns the SYNC's wall time."""
+        """SYNC (and the heartbeat when due); returns the SYNC's wall time.
+
+        Raises BusError when the SYNC cannot be sent, except in the loop (see ``_sync_sent``).
+        """
         t = self.wall_ns()
-        self._send_or_raise(make_sync())
+        if self._in_run:
+            self._sync_sent = self._send(make_sync())
+        else:
+            self._send_or_raise(make_sync())
         self._heartbeat()
         self._last_sync_ns = t
         return t
@@ -233,16 +289,17 @@ class ControllerNode:
             ):
                 return True
             remaining = deadline_wall_ns - self.wall_ns()
-            if remaining <= 0:
+            if remaining <= 0 or self._rx_error is not None:
                 return False
             try:
                 msg = self.bus.recv(
                     timeout=min(remaining * 1e-9, 0.002 if self.opt.on_idle else 0.05)
                 )
-            except can.CanError as exc:
-                raise BusError(f"{self.bus.channel_info}: receive failed: {exc}") from exc
-            if msg is not None:
-                self._dispatch(msg)
+                if msg is not None:
+                    self._dispatch(msg)
+            except Exception as exc:  # anything: a dead receive path must not pass silently
+                self._receive_failed(exc)
+                return False
 
     def _sdo(self, node: int, od: Any) -> BusSdoClient:
         return BusSdoClient(
@@ -346,8 +403,12 @@ class ControllerNode:
         self._last_sync_ns_at_start = self._last_sync_ns
         clock.start(self._t0_wall + self._last_sync_ns)  # cycle 0 is the enabling SYNC
         wall_start = time.perf_counter()
+        send_fail_streak = 0
+        d_late = e_late = 0  # cycles the frames owed by earlier SYNCs have been outstanding
+        self._in_run = True  # from here a receive or send failure is a fault, not an exception
         k = 0
         while k < n_cycles:
+            self._send_error = None
             if first:
                 wake_err_ns, t_sync, complete = 0, self._last_sync_ns, True
                 first = False
@@ -357,13 +418,22 @@ class ControllerNode:
                 # Each SYNC is answered by one TPDO1 per device, in order: this SYNC's sample
                 # is in once every SYNC sent so far is answered. A frame owed for more than
                 # LOST_AFTER periods is presumed lost, so one lost frame costs a few cycles.
+                # Lockstep: what a SYNC gets has all arrived by the end of its gather, so a
+                # frame missing then is lost and nothing is owed.
                 d_have, e_have = drive.feedback.samples, enc.feedback.samples
-                d_need = min(max(d_need, d_have), d_have + LOST_AFTER)
-                e_need = min(max(e_need, e_have), e_have + LOST_AFTER)
+                if opt.lockstep:
+                    d_need, e_need = d_have, e_have
+                else:
+                    d_need, d_late = _write_off(d_need, d_have, d_late)
+                    e_need, e_late = _write_off(e_need, e_have, e_late)
                 t_sync = self._sync()
                 deadline = t_sync + (fb_timeout if opt.lockstep else opt.feedback_budget_ns)
-                complete = self._gather(d_need, e_need, deadline)
-                d_need, e_need = d_need + 1, e_need + 1
+                # no SYNC on the bus: no sample is coming, and none is owed
+                complete = self._sync_sent and self._gather(d_need, e_need, deadline)
+                if self._sync_sent:
+                    d_need, e_need = d_need + 1, e_need + 1
+            # cycles in a row with a frame given up (this cycle's SYNC counts at once)
+            fail_streak = send_fail_streak + (self._send_error is not None)
             t_fb = self.wall_ns()
             step_hb = drive.check_heartbeat(t_fb)
             enc_hb = enc.check_heartbeat(t_fb)
@@ -373,12 +443,19 @@ class ControllerNode:
                 drive_fault = fault.name if fault else f"drive in {drive.state.value}"
             elif latched_at is None and drive.state is not DriveState.OPERATION_ENABLED:
                 drive_fault = f"drive left OPERATION ENABLED ({drive.state.value})"
+            bus_error = self._rx_error
+            if bus_error is None and fail_streak >= self.cfg.safety.stale_feedback_cycles:
+                bus_error = (
+                    f"sends failing for {fail_streak} cycles in a row "
+                    f"({self._send_error or self._last_send_error})"
+                )
             health = Health(
                 fresh=complete,
                 overrun=overrun,
                 drive_fault=drive_fault,
                 drive_heartbeat_lost=step_hb is HeartbeatState.TIMED_OUT,
                 encoder_heartbeat_lost=enc_hb is HeartbeatState.TIMED_OUT,
+                bus_error=bus_error,
             )
             fb = drive.feedback
             t_sample = None if opt.lockstep else t_sync - self._last_sync_ns_at_start
@@ -402,8 +479,20 @@ class ControllerNode:
                         f"safety fault: {trip.reason.value}: {trip.detail}",
                         rec.t_ns,
                     )
+            coll = rec.safe.status.collision
+            if coll is not None and coll.event is not None:
+                self._event(
+                    LogLevel.WARNING if coll.in_contact else LogLevel.INFO,
+                    coll.event,
+                    rec.t_ns,
+                )
             drive.step(self.wall_ns())
             self._send(drive.make_rpdo(rec.safe.current_permille))
+            if self._send_error is not None:  # SYNC, heartbeat or RPDO given up
+                send_fail_streak += 1
+                self._last_send_error = self._send_error
+            else:
+                send_fail_streak = 0
             t_done = self.wall_ns()
             compute_us = (t_done - t_fb) / 1e3
             latency_us = (t_fb - t_sync) / 1e3
@@ -449,6 +538,7 @@ class ControllerNode:
                 res.exit_reason = "interrupted"
                 self._event(LogLevel.WARNING, f"stop requested: {self._stop}", rec.t_ns)
                 break
+        self._in_run = False
         res.wall_s = time.perf_counter() - wall_start
         return res
 

@@ -12,6 +12,7 @@ from __future__ import annotations
 import time
 from collections.abc import Callable
 from dataclasses import dataclass
+from typing import TYPE_CHECKING
 
 import can
 
@@ -23,6 +24,9 @@ from drivers.cia406 import EmulatedEncoder
 from sea_hil import build
 from sea_hil.config import Config
 from sea_hil.runtime.plant import EmulatedSea
+
+if TYPE_CHECKING:
+    from sea_hil.runtime.faults import EmulatorFaults
 
 SYNC_ID = int(FunctionCode.SYNC)  # 0x080
 POWERED = (DriveState.OPERATION_ENABLED, DriveState.QUICK_STOP_ACTIVE)
@@ -69,6 +73,13 @@ class EmulatorNode:
         self._t0_ns = 0
         self._epoch_offset_ns = time.time_ns() - time.monotonic_ns()  # epoch − monotonic
         self.on_sync: Callable[[EmulatorNode], None] | None = None  # hook (fault injection)
+        # what really goes on the bus (fault injection: drop, delay, freeze, noise, heartbeat)
+        self.tx_filter: Callable[[list[can.Message]], list[can.Message]] | None = None
+        self.faults: EmulatorFaults | None = None
+        if cfg.faults.spec.strip():
+            from sea_hil.runtime.faults import install_emulator_faults
+
+            self.faults = install_emulator_faults(self)
 
     # --- life cycle ---------------------------------------------------------------------------
     def boot(self) -> None:
@@ -163,7 +174,13 @@ class EmulatorNode:
     def _catch_up(self, t: int) -> None:
         self.plant.advance_to(t - self._t0_ns)
 
+    def inject_fault(self, error_code: int) -> None:
+        """The drive detects a fault: EMCY ``error_code``, FAULT REACTION ACTIVE, FAULT."""
+        self._send(self.drive.inject_fault(error_code, self.wall_ns()))
+
     def _send(self, frames: list[can.Message]) -> None:
+        if self.tx_filter is not None:
+            frames = self.tx_filter(frames)
         if not frames:
             return
         try:

@@ -15,7 +15,7 @@ import can
 
 from sea_hil import build
 from sea_hil.config import Config, to_yaml
-from sea_hil.cycle import CycleRecord
+from sea_hil.cycle import CycleRecord, collision_events
 from sea_hil.record import metadata as md
 from sea_hil.record.recorder import NullRecorder, Recorder, RecordSink
 from sea_hil.record.schemas import LogEvent, LogLevel, add_sea_channels
@@ -127,6 +127,10 @@ def record_sim(sink: RecordSink, result: SimResult) -> None:
     for r in result.records:
         sink.put(ch.state, r.t_ns, r)
     m = result.metrics()
+    for c in collision_events(result.records):  # as ControllerNode logs them over CAN
+        t = round(c["t_s"] * 1e9)
+        level = LogLevel.WARNING if c["state"] == "contact" else LogLevel.INFO
+        sink.put(ch.events, t, LogEvent(t, int(level), str(c["event"])))
     for f in m["faults"]:
         t = round(f["t_s"] * 1e9)
         sink.put(ch.events, t, LogEvent(t, int(LogLevel.ERROR), f"{f['reason']}: {f['detail']}"))

@@ -1,16 +1,19 @@
-"""The guard: watchdog, then current limiter, applied to every command of every cycle.
+"""The guard: collision reaction, watchdog, current limiter, applied to every cycle.
 
-Command (N·m) ─► watchdog (latched fault → zero current, quick stop) ─► N·m → ‰ through K_t
-─► current limiter ─► SafeCommand.
+reference q_d ─► collision reaction (clamp at a contact) ─► the controller gets it;
+Command (N·m) ─► collision monitor (σ̂22 or residual; reaction ``stop`` latches a fault)
+─► watchdog (latched fault → zero current, quick stop) ─► N·m → ‰ through K_t
+─► current limiter (lowered while in contact) ─► SafeCommand.
 """
 
 from __future__ import annotations
 
 from dataclasses import dataclass
 
+from sea_hil.safety.collision import CollisionMonitor, CollisionStatus
 from sea_hil.safety.limiter import CurrentLimiter, LimitedCurrent
 from sea_hil.safety.watchdog import FaultReason, Trip, Watchdog
-from sea_hil.signals import Command, Observation
+from sea_hil.signals import Command, Estimates, Observation
 
 
 @dataclass(frozen=True, slots=True)
@@ -30,6 +33,7 @@ class SafetyStatus:
     reason: FaultReason | None  # None: healthy
     detail: str
     limiter: LimitedCurrent
+    collision: CollisionStatus | None = None  # None: no collision monitor
 
     @property
     def ok(self) -> bool:
@@ -53,9 +57,11 @@ class Guard:
         limiter: CurrentLimiter,
         torque_constant_nm_per_permille: float,
         period_s: float,
+        collision: CollisionMonitor | None = None,
     ) -> None:
         self.watchdog = watchdog
         self.limiter = limiter
+        self.collision = collision
         self._kt = torque_constant_nm_per_permille
         self._inv_T = 1.0 / period_s
         self._prev_q: float | None = None
@@ -63,14 +69,30 @@ class Guard:
     def reset(self) -> None:
         self.watchdog.reset()
         self.limiter.reset()
+        if self.collision is not None:
+            self.collision.reset()
         self._prev_q = None
+
+    def reference(self, q_d_rad: float) -> float:
+        """The reference the controller gets this cycle (the collision reaction may clamp it)."""
+        return q_d_rad if self.collision is None else self.collision.reference(q_d_rad)
 
     @property
     def trip(self) -> Trip | None:
         return self.watchdog.trip
 
-    def apply(self, cmd: Command, obs: Observation, health: Health) -> SafeCommand:
-        """Limit ``cmd`` for this cycle; never raises, whatever the inputs."""
+    def apply(
+        self,
+        cmd: Command,
+        obs: Observation,
+        health: Health,
+        estimates: Estimates | None = None,
+    ) -> SafeCommand:
+        """Limit ``cmd`` for this cycle; never raises, whatever the inputs.
+
+        ``estimates``: the controller's, after this cycle's step (the collision monitor reads
+        σ̂22 and the link speed from them); None skips collision monitoring this cycle.
+        """
         speed = 0.0
         if self._prev_q is not None and obs.fresh:
             speed = (obs.q_rad - self._prev_q) * self._inv_T
@@ -85,13 +107,27 @@ class Guard:
             wd.latch(FaultReason.ENCODER_HEARTBEAT_LOST, "no heartbeat from the encoder", obs.t_ns)
         if health.bus_error is not None:
             wd.latch(FaultReason.BUS_ERROR, health.bus_error, obs.t_ns)
-        trip = wd.check(
-            obs.t_ns, health.fresh and obs.fresh, health.overrun, obs.q_rad, obs.theta_rad, speed
-        )
+        fresh = health.fresh and obs.fresh
+        coll: CollisionStatus | None = None
+        cap: float | None = None
+        mon = self.collision
+        if mon is not None and estimates is not None and wd.trip is None:
+            coll = mon.update(
+                obs.q_rad, obs.theta_rad, estimates.dq_rad_s, estimates.sigma2[1], fresh
+            )
+            if coll.in_contact and coll.event is not None and mon.p.stop:
+                wd.latch(FaultReason.COLLISION, coll.event, obs.t_ns)
+            cap = mon.current_cap_permille
+        request_nm = cmd.torque_nm
+        if mon is not None and estimates is not None and mon.compliant:
+            request_nm = mon.compliant_torque_nm(
+                obs.q_rad, obs.theta_rad, estimates.dtheta_rad_s, estimates.dob_torque_nm
+            )
+        trip = wd.check(obs.t_ns, fresh, health.overrun, obs.q_rad, obs.theta_rad, speed)
         if trip is not None:
             lim = self.limiter.apply(0.0, immediate=True)
-            return SafeCommand(0.0, 0.0, True, SafetyStatus(trip.reason, trip.detail, lim))
-        lim = self.limiter.apply(cmd.torque_nm / self._kt)
+            return SafeCommand(0.0, 0.0, True, SafetyStatus(trip.reason, trip.detail, lim, coll))
+        lim = self.limiter.apply(request_nm / self._kt, cap_permille=cap)
         return SafeCommand(
-            lim.permille, lim.permille * self._kt, False, SafetyStatus(None, "", lim)
+            lim.permille, lim.permille * self._kt, False, SafetyStatus(None, "", lim, coll)
         )

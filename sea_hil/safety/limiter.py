@@ -53,10 +53,14 @@ class CurrentLimiter:
         self._out = 0.0
         self._derated = False
 
-    def apply(self, request_permille: float, immediate: bool = False) -> LimitedCurrent:
+    def apply(
+        self, request_permille: float, immediate: bool = False, cap_permille: float | None = None
+    ) -> LimitedCurrent:
         """Limit one request; the i²t state integrates the current actually commanded.
 
         ``immediate`` skips the slew limit (used to cut the current to zero on a fault).
+        ``cap_permille`` lowers the limit for this cycle (the collision reaction); the cut
+        to it is immediate, like a fault's.
         """
         invalid = not math.isfinite(request_permille)
         req = 0.0 if invalid else request_permille
@@ -65,6 +69,8 @@ class CurrentLimiter:
         elif not self._derated and self._h > self._cont2:
             self._derated = True
         limit = self._derated_limit if self._derated else self.limit_permille
+        if cap_permille is not None:
+            limit = min(limit, max(0.0, cap_permille) if math.isfinite(cap_permille) else 0.0)
         clamped = abs(req) > limit
         target = max(-limit, min(limit, req))
         lo, hi = self._out - self._max_step, self._out + self._max_step

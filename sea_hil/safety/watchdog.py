@@ -23,6 +23,8 @@ class FaultReason(enum.Enum):
     INVALID_FEEDBACK = "invalid feedback"
     BUS_ERROR = "bus error"
     OPERATOR_STOP = "operator stop"
+    FEEDBACK_FROZEN = "frozen feedback"
+    COLLISION = "collision"
 
 
 @dataclass(frozen=True)
@@ -33,6 +35,10 @@ class WatchdogLimits:
     link_min_rad: float
     link_max_rad: float
     max_link_speed_rad_s: float
+    # Frozen encoder: one position bit-identical over this many fresh cycles while the other
+    # travelled at least ``frozen_travel_rad`` (a live encoder always moves by increments).
+    frozen_cycles: int = 20
+    frozen_travel_rad: float = math.radians(3.0)
 
 
 @dataclass(frozen=True, slots=True)
@@ -50,11 +56,13 @@ class Watchdog:
         self.trip: Trip | None = None
         self._stale = 0
         self._overruns = 0
+        self._frozen = _FrozenCheck(), _FrozenCheck()  # link, motor
 
     def reset(self) -> None:
         self.trip = None
         self._stale = 0
         self._overruns = 0
+        self._frozen = _FrozenCheck(), _FrozenCheck()
 
     def _latch(self, reason: FaultReason, detail: str, t_ns: int) -> Trip:
         if self.trip is None:
@@ -95,6 +103,20 @@ class Watchdog:
             return self._latch(
                 FaultReason.DEFLECTION_LIMIT, f"|θ − q| = {math.degrees(abs(defl)):.1f}°", t_ns
             )
+        if fresh:
+            link, motor = self._frozen
+            for name, check, own, other in (
+                ("link encoder", link, q_rad, theta_rad),
+                ("motor position", motor, theta_rad, q_rad),
+            ):
+                travel = check.update(own, other)
+                if check.same >= lim.frozen_cycles and travel >= lim.frozen_travel_rad:
+                    return self._latch(
+                        FaultReason.FEEDBACK_FROZEN,
+                        f"{name} unchanged for {check.same} cycles while the other side moved "
+                        f"{math.degrees(travel):.1f}°",
+                        t_ns,
+                    )
         if not lim.link_min_rad <= q_rad <= lim.link_max_rad:
             return self._latch(
                 FaultReason.LINK_POSITION_LIMIT, f"q = {math.degrees(q_rad):.1f}°", t_ns
@@ -106,3 +128,25 @@ class Watchdog:
                 t_ns,
             )
         return None
+
+
+class _FrozenCheck:
+    """Counts fresh samples with one position bit-identical, and the other's travel meanwhile."""
+
+    __slots__ = ("_other", "_own", "same", "travel")
+
+    def __init__(self) -> None:
+        self._own: float | None = None
+        self._other = 0.0
+        self.same = 0
+        self.travel = 0.0
+
+    def update(self, own: float, other: float) -> float:
+        if self._own is not None and own == self._own:
+            self.same += 1
+            self.travel += abs(other - self._other)
+        else:
+            self.same = 0
+            self.travel = 0.0
+        self._own, self._other = own, other
+        return self.travel

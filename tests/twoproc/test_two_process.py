@@ -35,6 +35,16 @@ STEP_CASES = (
 NMT, SYNC, HB = 0x000, 0x080, 0x700
 
 
+def slow_host_config(tmp_path: Path) -> list[str]:
+    """Under TCG a process can stall for longer than the 300 ms heartbeat consumer time."""
+    if not IN_VM:
+        return []
+    return [
+        "--config",
+        write_config(tmp_path, "can:\n  heartbeat_timeout_ms: 5000\n  feedback_timeout_s: 5.0\n"),
+    ]
+
+
 def sim_metrics(kind: str, load_kg: float, duration_s: float) -> dict:  # type: ignore[type-arg]
     cfg = override(
         load_config(None),
@@ -45,9 +55,18 @@ def sim_metrics(kind: str, load_kg: float, duration_s: float) -> dict:  # type: 
 
 
 @pytest.mark.parametrize(("kind", "load_kg"), STEP_CASES)
-def test_lockstep_step_matches_sim(backend: Backend, kind: str, load_kg: float) -> None:
+def test_lockstep_step_matches_sim(
+    backend: Backend, kind: str, load_kg: float, tmp_path: Path
+) -> None:
     emu = backend.emulate("--lockstep", "--load-kg", str(load_kg))
-    code, run = backend.run_json("--lockstep", "--controller", kind, "--duration", str(DURATION_S))
+    code, run = backend.run_json(
+        "--lockstep",
+        "--controller",
+        kind,
+        "--duration",
+        str(DURATION_S),
+        *slow_host_config(tmp_path),
+    )
     emu.stop()
     assert code == 0, run
     sim = sim_metrics(kind, load_kg, DURATION_S)
@@ -123,7 +142,10 @@ def test_bring_up_frames_on_the_wire(backend: Backend, tmp_path: Path) -> None:
 
 def test_emulator_killed_latches_stale_feedback(backend: Backend, tmp_path: Path) -> None:
     # stale feedback (3 × 0.2 s) must show before the heartbeat consumer's 2 s
-    cfg = write_config(tmp_path, "can:\n  feedback_timeout_s: 0.2\n  heartbeat_timeout_ms: 2000\n")
+    fb_s, hb_ms = (1.0, 20000) if IN_VM else (0.2, 2000)
+    cfg = write_config(
+        tmp_path, f"can:\n  feedback_timeout_s: {fb_s}\n  heartbeat_timeout_ms: {hb_ms}\n"
+    )
     listener = backend.listen()
     emu = backend.emulate("--lockstep")
     run = backend.start(

@@ -1,0 +1,151 @@
+"""The controller's bus path: failed sends are retried within the cycle and counted; an
+exception anywhere in the receive path latches BUS_ERROR instead of killing the loop."""
+
+from __future__ import annotations
+
+import errno
+from collections.abc import Callable, Iterator
+
+import can
+import pytest
+
+from drivers.cia402 import DriveState
+from sea_hil.errors import BusError
+from sea_hil.runtime.controller import ControllerNode, RunOptions
+from sea_hil.runtime.emulator import EmulatorNode
+from sea_hil.safety.watchdog import FaultReason
+from sea_hil.sim import simulate
+
+from .conftest import config
+
+
+class FlakyBus(can.BusABC):
+    """Wraps a bus; ``fail_send(msg)`` / ``fail_recv()`` decide which calls raise."""
+
+    def __init__(
+        self,
+        inner: can.BusABC,
+        fail_send: Callable[[can.Message], BaseException | None] = lambda m: None,
+        fail_recv: Callable[[], BaseException | None] = lambda: None,
+    ) -> None:
+        self.inner, self.fail_send, self.fail_recv = inner, fail_send, fail_recv
+        self.channel_info = "flaky"
+        super().__init__(channel="flaky")
+
+    def send(self, msg: can.Message, timeout: float | None = None) -> None:
+        exc = self.fail_send(msg)
+        if exc is not None:
+            raise exc
+        self.inner.send(msg, timeout)
+
+    def recv(self, timeout: float | None = None) -> can.Message | None:
+        exc = self.fail_recv()
+        if exc is not None:
+            raise exc
+        msg: can.Message | None = self.inner.recv(timeout)
+        return msg
+
+    def _recv_internal(self, timeout: float | None) -> tuple[can.Message | None, bool]:
+        raise NotImplementedError
+
+    def __del__(self) -> None:
+        pass
+
+
+@pytest.fixture
+def pair() -> Iterator[Callable[..., tuple[ControllerNode, EmulatorNode, FlakyBus]]]:
+    buses: list[can.BusABC] = []
+
+    def make(cfg, **flaky):  # type: ignore[no-untyped-def]
+        channel = f"safety-host-{len(buses)}"
+        ctrl = can.Bus(interface="virtual", channel=channel, receive_own_messages=False)
+        emu_bus = can.Bus(interface="virtual", channel=channel, receive_own_messages=False)
+        buses.extend((ctrl, emu_bus))
+        emu = EmulatorNode(cfg, emu_bus, lockstep=True)
+        emu.boot()
+        flaky_bus = FlakyBus(ctrl, **flaky)
+        node = ControllerNode(cfg, flaky_bus, RunOptions(lockstep=True, on_idle=emu.pump))
+        return node, emu, flaky_bus
+
+    yield make
+    for b in buses:
+        b.shutdown()
+
+
+def test_a_send_that_fails_once_is_retried_and_the_run_is_unchanged(pair) -> None:  # type: ignore[no-untyped-def]
+    """In the loop every frame's first attempt fails with ENOBUFS: all go out on the retry,
+    the run is the sim's bit for bit, and the retries are counted."""
+    cfg = config(**{"scenario.duration_s": 0.5})
+    calls = {"n": 0}
+    state: dict[str, ControllerNode] = {}
+
+    def first_fails(msg: can.Message) -> BaseException | None:
+        if not state["node"]._in_run:
+            return None
+        calls["n"] += 1  # odd calls are first attempts (the retry is the next call)
+        if calls["n"] % 2:
+            return can.CanOperationError("No buffer space available", error_code=errno.ENOBUFS)
+        return None
+
+    node, emu, _ = pair(cfg, fail_send=first_fails)
+    state["node"] = node
+    res = node.execute()
+    assert res.exit_reason == "completed"
+    assert res.bus.send_errors == 0 and res.bus.send_retries >= 2 * 500
+    assert repr(res.records) == repr(simulate(cfg).records)
+    assert emu.drive.state is DriveState.SWITCH_ON_DISABLED
+
+
+@pytest.mark.parametrize(
+    "exc",
+    [can.CanOperationError("bus off"), OSError(errno.ENETDOWN, "Network is down"),
+     RuntimeError("decoder bug"), ValueError("bad frame")],
+    ids=["CanOperationError", "OSError", "RuntimeError", "ValueError"],
+)
+def test_any_exception_in_the_receive_path_latches_bus_error(pair, exc: Exception) -> None:  # type: ignore[no-untyped-def]
+    cfg = config(**{"scenario.duration_s": 1.0, "can.feedback_timeout_s": 0.02})
+    state = {"node": None}
+
+    def recv_fails() -> BaseException | None:
+        node = state["node"]
+        in_loop = node is not None and node._in_run  # type: ignore[attr-defined]
+        if in_loop and node.clock.now_ns() >= 300_000_000:  # type: ignore[attr-defined]
+            return exc
+        return None
+
+    node, emu, _ = pair(cfg, fail_recv=recv_fails)
+    state["node"] = node
+    res = node.execute()  # does not raise
+    assert res.exit_reason == "fault"
+    assert res.fault is not None and res.fault.reason is FaultReason.BUS_ERROR
+    assert type(exc).__name__ in res.fault.detail
+    tripped = next(r.cycle for r in res.records if r.safe.quick_stop)
+    assert tripped == 300
+    assert all(r.safe.current_permille == 0.0 for r in res.records[tripped:])
+    assert emu.drive.state is not DriveState.OPERATION_ENABLED  # quick stop, then disabled
+
+
+def test_an_exception_while_handling_a_received_frame_latches_too(pair) -> None:  # type: ignore[no-untyped-def]
+    cfg = config(**{"scenario.duration_s": 0.6})
+    node, _, _ = pair(cfg)
+    real = node.encoder.receive
+    calls = {"n": 0}
+
+    def explode(msg: can.Message, t_ns: int) -> None:
+        calls["n"] += 1
+        if node._in_run and node.clock.now_ns() >= 200_000_000:
+            raise KeyError("handler bug")
+        real(msg, t_ns)
+
+    node.encoder.receive = explode  # type: ignore[method-assign]
+    res = node.execute()
+    assert res.fault is not None and res.fault.reason is FaultReason.BUS_ERROR
+    assert "KeyError" in res.fault.detail
+
+
+def test_outside_the_loop_a_receive_failure_is_a_bus_error(pair) -> None:  # type: ignore[no-untyped-def]
+    """Bring-up has nothing to latch: it raises BusError (exit 3), as before."""
+    cfg = config(**{"scenario.duration_s": 0.2})
+    node, _, _ = pair(cfg, fail_recv=lambda: can.CanOperationError("bus off"))
+    with pytest.raises(BusError, match="receive failed"):
+        node.bring_up()
