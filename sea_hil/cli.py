@@ -479,7 +479,9 @@ def build_parser() -> argparse.ArgumentParser:
     rp.add_argument("--no-rt", action="store_true",
                     help="do not ask for SCHED_FIFO and CPU pinning in real-time mode")
     rp.add_argument("--json", action="store_true",
-                    help="print the metrics, timing and bus figures as one JSON object")
+                    help="print the metrics, timing and bus figures as one JSON object (in "
+                    "lockstep only figures of the cycle data, so two runs print identical JSON; "
+                    "wall-clock timing is in the MCAP log)")
     add_out_arg(rp, default_on=True)
     rp.set_defaults(func=cmd_run)
 

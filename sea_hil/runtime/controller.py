@@ -73,6 +73,10 @@ class RunOptions:
     status_line: Callable[[CycleRecord], None] | None = None  # every ~0.1 s
     deadline_tolerance_us: float | None = None  # None: safety.deadline_tolerance_us
     wall_ns: Callable[[], int] = time.monotonic_ns  # supervision clock (tests: a fake one)
+    # In-process lockstep (demo, tests): supervision time is SYNCs sent × period, shared with
+    # the emulator, so heartbeats and timeouts are as deterministic as the plant, whatever the
+    # machine's load; a wait for feedback ends as soon as the pumped emulator has answered.
+    virtual_time: bool = False
 
 
 @dataclass(frozen=True, slots=True)
@@ -154,6 +158,7 @@ class ControllerNode:
         self._last_sync_ns = 0  # wall time of the last SYNC sent
         self._last_sync_ns_at_start = 0
         self._t0_wall = options.wall_ns()
+        self._virtual_ns = 0
         self._channels = add_sea_channels(options.recorder) if options.recorder else None
         self._log_frames = options.recorder is not None
         # Run-loop robustness: a receive failure latches BUS_ERROR; so do cyclic sends that
@@ -180,6 +185,8 @@ class ControllerNode:
     # --- I/O helpers ------------------------------------------------------------------------
     def wall_ns(self) -> int:
         """Wall time since the node was made, ns (heartbeats, timeouts, frame times)."""
+        if self.opt.virtual_time:
+            return self._virtual_ns
         return self.opt.wall_ns() - self._t0_wall
 
     def _send(self, msg: can.Message) -> bool:
@@ -269,6 +276,7 @@ class ControllerNode:
 
         Raises BusError when the SYNC cannot be sent, except in the loop (see ``_sync_sent``).
         """
+        self._virtual_ns += self.period_ns
         t = self.wall_ns()
         if self._in_run:
             self._sync_sent = self._send(make_sync())
@@ -288,6 +296,8 @@ class ControllerNode:
                 and self.encoder.feedback.samples > enc_seen
             ):
                 return True
+            if self.opt.virtual_time:
+                return False  # the pumped emulator has answered all it will
             remaining = deadline_wall_ns - self.wall_ns()
             if remaining <= 0 or self._rx_error is not None:
                 return False

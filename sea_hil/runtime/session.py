@@ -179,12 +179,16 @@ def run_in_process(
     ctrl_bus = can.Bus(interface="virtual", channel=channel, receive_own_messages=False)
     emu_bus = can.Bus(interface="virtual", channel=channel, receive_own_messages=False)
     try:
-        emu = EmulatorNode(cfg, emu_bus, lockstep=True)
+        # one supervision clock for both sides: SYNCs sent × period (RunOptions.virtual_time)
+        nodes: list[ControllerNode] = []
+        emu = EmulatorNode(cfg, emu_bus, lockstep=True,
+                           wall_ns=lambda: nodes[0].wall_ns() if nodes else 0)
         if on_emulator is not None:
             on_emulator(emu)
         emu.boot()
         node = ControllerNode(cfg, ctrl_bus, RunOptions(lockstep=True, on_idle=emu.pump,
-                                                       recorder=recorder))
+                                                       recorder=recorder, virtual_time=True))
+        nodes.append(node)
         with stop_on_signals(node.request_stop):
             res = node.execute()
         if recorder is not None:

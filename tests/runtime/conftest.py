@@ -43,10 +43,18 @@ def make_pair() -> Iterator[Callable[..., Pair]]:
         ctrl = can.Bus(interface="virtual", channel=channel, receive_own_messages=False)
         emu_bus = can.Bus(interface="virtual", channel=channel, receive_own_messages=False)
         buses.extend((ctrl, emu_bus))
-        emu = EmulatorNode(cfg, emu_bus, lockstep=True, **({"wall_ns": wall_ns} if wall_ns else {}))
+        nodes: list[ControllerNode] = []
+        virtual = wall_ns is None  # default: the shared SYNC-count clock of in-process runs
+        emu = EmulatorNode(
+            cfg, emu_bus, lockstep=True,
+            wall_ns=wall_ns or (lambda: nodes[0].wall_ns() if nodes else 0),
+        )
         emu.boot()
         idle = (lambda: on_idle(emu)) if on_idle else emu.pump
-        node = ControllerNode(cfg, ctrl, RunOptions(lockstep=True, on_idle=idle, **options))
+        node = ControllerNode(
+            cfg, ctrl, RunOptions(lockstep=True, on_idle=idle, virtual_time=virtual, **options)
+        )
+        nodes.append(node)
         return Pair(node, emu, ctrl, emu_bus)
 
     yield make
