@@ -16,6 +16,7 @@ safety trip is not an exception: it ends the run with ``RunResult.fault`` set.
 
 from __future__ import annotations
 
+import gc
 import time
 from collections.abc import Callable
 from dataclasses import dataclass, field
@@ -579,6 +580,18 @@ class ControllerNode:
         """bring_up, run, and always bring_down."""
         try:
             self.bring_up()
-            return self.run()
+            if self.opt.lockstep:
+                return self.run()
+            # Real time: a full garbage collection of the growing record list stalled the
+            # loop for 120–250 ms (BENCHMARKS.md); freeze what bring-up made, and collect
+            # nothing while cycling (a run's garbage is bounded; collected afterwards).
+            gc.collect()
+            gc.freeze()
+            gc.disable()
+            try:
+                return self.run()
+            finally:
+                gc.enable()
+                gc.unfreeze()
         finally:
             self.bring_down()

@@ -64,7 +64,9 @@ class Guard:
         self.collision = collision
         self._kt = torque_constant_nm_per_permille
         self._inv_T = 1.0 / period_s
+        self._period_ns = round(period_s * 1e9)
         self._prev_q: float | None = None
+        self._prev_t_ns = 0
 
     def reset(self) -> None:
         self.watchdog.reset()
@@ -95,9 +97,14 @@ class Guard:
         """
         speed = 0.0
         if self._prev_q is not None and obs.fresh:
-            speed = (obs.q_rad - self._prev_q) * self._inv_T
+            dt_ns = obs.t_ns - self._prev_t_ns
+            if dt_ns == self._period_ns:
+                speed = (obs.q_rad - self._prev_q) * self._inv_T
+            else:  # real time: a late sample (a stall) is not a speed spike
+                speed = (obs.q_rad - self._prev_q) / (max(dt_ns, 1) * 1e-9)
         if obs.fresh:
             self._prev_q = obs.q_rad
+            self._prev_t_ns = obs.t_ns
         wd = self.watchdog
         if health.drive_fault is not None:
             wd.latch(FaultReason.DRIVE_FAULT, health.drive_fault, obs.t_ns)

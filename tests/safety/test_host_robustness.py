@@ -91,7 +91,8 @@ def test_a_send_that_fails_once_is_retried_and_the_run_is_unchanged(pair) -> Non
     state["node"] = node
     res = node.execute()
     assert res.exit_reason == "completed"
-    assert res.bus.send_errors == 0 and res.bus.send_retries >= 2 * 500
+    # a SYNC and an RPDO per cycle, but cycle 0 uses bring-up's SYNC (heartbeats come on top)
+    assert res.bus.send_errors == 0 and res.bus.send_retries >= 2 * 500 - 1
     assert repr(res.records) == repr(simulate(cfg).records)
     assert emu.drive.state is DriveState.SWITCH_ON_DISABLED
 
