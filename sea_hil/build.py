@@ -117,14 +117,17 @@ def make_guard(cfg: Config, realtime: bool = False) -> Guard:
         limiter,
         cfg.plant.torque_constant_nm_per_permille,
         cfg.controller.period_s,
-        make_collision_monitor(cfg),
+        make_collision_monitor(cfg, realtime),
     )
 
 
-def make_collision_monitor(cfg: Config) -> CollisionMonitor | None:
+def make_collision_monitor(cfg: Config, realtime: bool = False) -> CollisionMonitor | None:
     """The collision monitor of ``cfg.collision`` (None when disabled): σ̂22 for L1-RRC, the
     momentum residual for RRC, on the nominal plant the controller assumes."""
     c, p = cfg.collision, cfg.plant
+    confirm = c.confirm_cycles
+    if realtime:
+        confirm = max(confirm, math.ceil(c.realtime_confirm_ms * 1e-3 / cfg.controller.period_s))
     if not c.enabled:
         return None
     kind = cfg.controller.kind
@@ -140,7 +143,7 @@ def make_collision_monitor(cfg: Config) -> CollisionMonitor | None:
             stop=c.reaction == "stop",
             detector=Detector.RESIDUAL if kind == "rrc" else Detector.SIGMA,
             threshold_nm=c.threshold_nm,
-            confirm_cycles=c.confirm_cycles,
+            confirm_cycles=confirm,
             release_nm=c.release_nm,
             min_load_ratio=c.min_load_ratio,
             max_load_ratio=c.max_load_ratio,

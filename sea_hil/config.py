@@ -133,6 +133,9 @@ class CollisionConfig:
     reaction: CollisionReaction = "comply"
     threshold_nm: float = _f(15.0, **POSITIVE)
     confirm_cycles: int = _f(3, lo=1, hi=1000)  # samples in a row above the threshold
+    # Real time on a jittery host: sample-time jitter shows in σ̂ as short spikes, so a
+    # contact must last this long (at least confirm_cycles) before it counts.
+    realtime_confirm_ms: float = _f(15.0, **NONNEG)
     release_nm: float = _f(5.0, **POSITIVE)
     # free motion with a true load of min..max times the nominal one is never a contact
     min_load_ratio: float = _f(0.5, lo=0.05, hi=1.0)

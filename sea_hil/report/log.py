@@ -101,22 +101,39 @@ class RunLog:
         """Loop timing from /sea/timing (None for a sim log, which has none).
 
         Feedback latency counts only cycles whose feedback was complete; missed deadlines
-        are the overrun cycles plus the cycles a stall skipped (gaps in the cycle count).
+        are the overrun cycles plus the cycles skipped by stalls longer than the tolerance
+        (gaps in the cycle count); every skipped cycle is counted in ``skipped_cycles``.
         """
         if not self.timing:
             return None
         rows = [(s, self.timing.get(int(s["t_ns"]))) for s in self.states]
         pairs = [(s, t) for s, t in rows if t is not None]
         cycles = [int(s["cycle"]) for s in self.states]
-        skipped = sum(b - a - 1 for a, b in itertools.pairwise(cycles) if b - a > 1)
+        # cycles skipped after a stall: gaps in the cycle count (older logs), or runs of state
+        # messages without a timing message (the runtime logs skipped cycles as stale ones)
+        cycles = sorted(set(cycles))
+        gaps = [b - a - 1 for a, b in itertools.pairwise(cycles) if b - a > 1]
+        run = 0
+        for _, t in rows:
+            if t is None:
+                run += 1
+            elif run:
+                gaps.append(run)
+                run = 0
+        if run:
+            gaps.append(run)
         tolerance = (self.outcome.deadline_tolerance_us if self.outcome is not None
                      else self.cfg.safety.deadline_tolerance_us)
+        period_us = self.cfg.controller.period_s * 1e6
+        skipped = sum(gaps)
+        missed_by_stalls = sum(g for g in gaps if g * period_us > tolerance)
         return timing_of(
             (_num(t["period_error_us"]) for _, t in pairs),
             (_num(t["compute_us"]) for _, t in pairs),
             (_num(t["feedback_latency_us"]) if s.get("fresh", True) else None for s, t in pairs),
             (bool(t["overrun"]) for _, t in pairs),
             skipped,
+            missed_by_stalls,
             tolerance,
         )
 

@@ -136,6 +136,7 @@ def timing_of(
     feedback_latency_us: Iterable[float | None],
     overrun: Iterable[bool],
     skipped_cycles: int,
+    missed_by_stalls: int,
     tolerance_us: float,
 ) -> TimingStats:
     """Loop timing statistics from per-cycle figures (latency None: no complete feedback)."""
@@ -143,7 +144,8 @@ def timing_of(
     for e, c, lat, miss in zip(period_error_us, compute_us, feedback_latency_us, overrun,
                                strict=True):
         stats.add(e, c, lat, miss)
-    stats.missed_deadlines += skipped_cycles
+    stats.skipped_cycles = skipped_cycles
+    stats.missed_deadlines += missed_by_stalls
     return stats
 
 

@@ -19,7 +19,7 @@ from __future__ import annotations
 import gc
 import time
 from collections.abc import Callable
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from typing import Any
 
 import can
@@ -412,7 +412,9 @@ class ControllerNode:
         first = True
         d_need, e_need = drive.feedback.samples, enc.feedback.samples
         self._last_sync_ns_at_start = self._last_sync_ns
-        clock.start(self._t0_wall + self._last_sync_ns)  # cycle 0 is the enabling SYNC
+        # cycle 0 is the enabling SYNC; cycle 1 is due a period after the later of that SYNC
+        # and now (bring-up's garbage collection may have taken a while since)
+        clock.start(max(self._t0_wall + self._last_sync_ns, self.opt.wall_ns() - self.period_ns))
         wall_start = time.perf_counter()
         send_fail_streak = 0
         d_late = e_late = 0  # cycles the frames owed by earlier SYNCs have been outstanding
@@ -536,12 +538,26 @@ class ControllerNode:
                 opt.status_line(rec)
             k += 1
             if not opt.lockstep:
-                # Late by less than the tolerance: the next cycles run back to back and catch
-                # up (each with a real SYNC and its real sample time). Later than that (a long
-                # stall): skip to the present; the skipped cycles count as missed.
+                # More than a period late (a stall of this process or machine): skip to the
+                # present. The controller sees the real sample times, so its estimates stay
+                # right. Skipped cycles are counted; they are missed deadlines only when the
+                # stall is longer than the tolerance.
                 behind = (clock.now_ns() // self.period_ns) - k
-                if behind * self.period_ns > self.tolerance_us * 1e3:
-                    res.timing.missed_deadlines += behind
+                if behind >= 2:
+                    res.timing.skipped_cycles += behind
+                    if behind * self.period_ns > self.tolerance_us * 1e3:
+                        res.timing.missed_deadlines += behind
+                    # The controller's filters must not fall behind real time: the skipped
+                    # cycles run as stale ones (no sample, nothing sent) and are logged.
+                    stale = replace(health, fresh=False, sample_owed=False)
+                    for j in range(behind):
+                        skipped = self.cycle.step(
+                            k + j, rec.q_rad, rec.theta_rad, rec.current_meas_permille, stale,
+                            rec.t_ns + (j + 1) * self.period_ns,  # log times never go back
+                        )
+                        res.records.append(skipped)
+                        if chan is not None and rec_sink is not None:
+                            rec_sink.put(chan.state, skipped.t_ns, skipped)
                     k += behind
             if latched_at is not None and k - latched_at >= QUICK_STOP_CYCLES:
                 break
@@ -578,20 +594,19 @@ class ControllerNode:
 
     def execute(self) -> RunResult:
         """bring_up, run, and always bring_down."""
-        try:
-            self.bring_up()
-            if self.opt.lockstep:
-                return self.run()
-            # Real time: a full garbage collection of the growing record list stalled the
-            # loop for 120–250 ms (BENCHMARKS.md); freeze what bring-up made, and collect
-            # nothing while cycling (a run's garbage is bounded; collected afterwards).
+        realtime = not self.opt.lockstep
+        if realtime:
+            # A full garbage collection of the growing record list stalled the loop for
+            # 120–250 ms (BENCHMARKS.md): collect and freeze now, before the drive is
+            # enabled, and collect nothing until the run is over (its garbage is bounded).
             gc.collect()
             gc.freeze()
             gc.disable()
-            try:
-                return self.run()
-            finally:
+        try:
+            self.bring_up()
+            return self.run()
+        finally:
+            if realtime:
                 gc.enable()
                 gc.unfreeze()
-        finally:
             self.bring_down()

@@ -465,7 +465,9 @@ class EmulatorFaults:
         if data == bytes(msg.data):
             return msg
         return can.Message(
-            arbitration_id=cob, is_extended_id=msg.is_extended_id, data=data,
+            arbitration_id=cob,
+            is_extended_id=msg.is_extended_id,
+            data=data,
             timestamp=msg.timestamp,
         )
 
@@ -477,8 +479,9 @@ def install_emulator_faults(node: EmulatorNode) -> EmulatorFaults | None:
     if not faults:
         return None
     c = node.cfg.can
-    inj = EmulatorFaults(faults, seed_of(node.cfg, plan, Side.EMULATOR), c.drive_node,
-                         c.encoder_node)
+    inj = EmulatorFaults(
+        faults, seed_of(node.cfg, plan, Side.EMULATOR), c.drive_node, c.encoder_node
+    )
     inj.install(node)
     return inj
 
@@ -546,9 +549,7 @@ class FaultyBus(can.BusABC):
         pass
 
 
-def wrap_host_bus(
-    cfg: Any, bus: can.BusABC, now_ns: Callable[[], int | None]
-) -> can.BusABC:
+def wrap_host_bus(cfg: Any, bus: can.BusABC, now_ns: Callable[[], int | None]) -> can.BusABC:
     """``bus`` with the host side of ``cfg.faults`` injected (``bus`` itself when none)."""
     plan = plan_of(cfg)
     faults = plan.of(Side.HOST)
@@ -576,42 +577,96 @@ class MatrixCase:
 MATRIX_DURATION_S = 1.0
 MATRIX: tuple[MatrixCase, ...] = (
     MatrixCase("baseline", "", "completed", "no fault, no collision"),
-    MatrixCase("TPDO loss 1 %", "drop=0.01", "completed",
-               "no latch: never 3 stale cycles in a row"),
+    MatrixCase(
+        "TPDO loss 1 %", "drop=0.01", "completed", "no latch: never 3 stale cycles in a row"
+    ),
     MatrixCase("TPDO burst 2 ms", "drop=1@0.5+0.002", "completed", "2 stale cycles, then fresh"),
-    MatrixCase("TPDO burst 10 ms", "drop=1@0.5+0.01", "STALE_FEEDBACK",
-               "latched on the 3rd stale cycle", 3),
-    MatrixCase("TPDO delay 1 period, 2 ms", "delay=1@0.5+0.002", "completed",
-               "a late sample costs a stale cycle, then fresh"),
-    MatrixCase("TPDO delay 5 periods", "delay=5@0.5", "STALE_FEEDBACK",
-               "latched on the 3rd stale cycle", 3),
-    MatrixCase("link encoder frozen", "freeze=link@0.1", "FEEDBACK_FROZEN",
-               "latched once q is bit-identical ≥ 20 cycles while θ moved ≥ 3°", 60),
-    MatrixCase("motor position frozen", "freeze=motor@0.1", "FEEDBACK_FROZEN",
-               "latched once θ is bit-identical ≥ 20 cycles while q moved ≥ 3°", 60),
-    MatrixCase("link encoder noise σ = 3 inc", "noise=3", "completed",
-               "no fault, no false collision"),
-    MatrixCase("drive fault EMCY 0x2310", "emcy=0x2310@0.5", "DRIVE_FAULT",
-               "latched within 2 cycles, named", 2),
-    MatrixCase("drive heartbeat stops", "hbstop=drive@0.5", "DRIVE_HEARTBEAT_LOST",
-               "latched within the 300 ms consumer time + one 100 ms period", 400),
-    MatrixCase("encoder heartbeat stops", "hbstop=encoder@0.5", "ENCODER_HEARTBEAT_LOST",
-               "latched within the 300 ms consumer time + one 100 ms period", 400),
-    MatrixCase("drive heartbeat gap 150 ms", "hbstop=drive@0.5+0.15", "completed",
-               "a gap shorter than the consumer time is tolerated"),
-    MatrixCase("wall at 45°, K_e = 5000", "wall=45:5000", "completed",
-               "collision logged, |I| ≤ limit, contact torque bounded"),
-    MatrixCase("wall at 45°, reaction stop", "wall=45:5000", "COLLISION",
-               "latched within 10 cycles of the first contact", 10,
-               (("collision.reaction", "stop"),)),
-    MatrixCase("load 1.5 → 3 kg at 0.7 s", "load=3.0@0.7", "completed",
-               "no fault, no false collision"),
-    MatrixCase("ENOBUFS on 5 % of sends", "enobufs=0.05", "completed",
-               "retried within the cycle, no latch"),
-    MatrixCase("TX queue full 10 ms", "enobufs=1@0.5+0.01", "BUS_ERROR",
-               "latched after 3 cycles of failed sends", 3),
-    MatrixCase("receive path raises (bus off)", "rxerror@0.5", "BUS_ERROR",
-               "latched in the same cycle", 1),
+    MatrixCase(
+        "TPDO burst 10 ms", "drop=1@0.5+0.01", "STALE_FEEDBACK", "latched on the 3rd stale cycle", 3
+    ),
+    MatrixCase(
+        "TPDO delay 1 period, 2 ms",
+        "delay=1@0.5+0.002",
+        "completed",
+        "a late sample costs a stale cycle, then fresh",
+    ),
+    MatrixCase(
+        "TPDO delay 5 periods", "delay=5@0.5", "STALE_FEEDBACK", "latched on the 3rd stale cycle", 3
+    ),
+    MatrixCase(
+        "link encoder frozen",
+        "freeze=link@0.1",
+        "FEEDBACK_FROZEN",
+        "latched once q is bit-identical ≥ 20 cycles while θ moved ≥ 3°",
+        60,
+    ),
+    MatrixCase(
+        "motor position frozen",
+        "freeze=motor@0.1",
+        "FEEDBACK_FROZEN",
+        "latched once θ is bit-identical ≥ 20 cycles while q moved ≥ 3°",
+        60,
+    ),
+    MatrixCase(
+        "link encoder noise σ = 3 inc", "noise=3", "completed", "no fault, no false collision"
+    ),
+    MatrixCase(
+        "drive fault EMCY 0x2310",
+        "emcy=0x2310@0.5",
+        "DRIVE_FAULT",
+        "latched within 2 cycles, named",
+        2,
+    ),
+    MatrixCase(
+        "drive heartbeat stops",
+        "hbstop=drive@0.5",
+        "DRIVE_HEARTBEAT_LOST",
+        "latched within the 300 ms consumer time + one 100 ms period",
+        400,
+    ),
+    MatrixCase(
+        "encoder heartbeat stops",
+        "hbstop=encoder@0.5",
+        "ENCODER_HEARTBEAT_LOST",
+        "latched within the 300 ms consumer time + one 100 ms period",
+        400,
+    ),
+    MatrixCase(
+        "drive heartbeat gap 150 ms",
+        "hbstop=drive@0.5+0.15",
+        "completed",
+        "a gap shorter than the consumer time is tolerated",
+    ),
+    MatrixCase(
+        "wall at 45°, K_e = 5000",
+        "wall=45:5000",
+        "completed",
+        "collision logged, |I| ≤ limit, contact torque bounded",
+    ),
+    MatrixCase(
+        "wall at 45°, reaction stop",
+        "wall=45:5000",
+        "COLLISION",
+        "latched within 10 cycles of the first contact",
+        10,
+        (("collision.reaction", "stop"),),
+    ),
+    MatrixCase(
+        "load 1.5 → 3 kg at 0.7 s", "load=3.0@0.7", "completed", "no fault, no false collision"
+    ),
+    MatrixCase(
+        "ENOBUFS on 5 % of sends", "enobufs=0.05", "completed", "retried within the cycle, no latch"
+    ),
+    MatrixCase(
+        "TX queue full 10 ms",
+        "enobufs=1@0.5+0.01",
+        "BUS_ERROR",
+        "latched after 3 cycles of failed sends",
+        3,
+    ),
+    MatrixCase(
+        "receive path raises (bus off)", "rxerror@0.5", "BUS_ERROR", "latched in the same cycle", 1
+    ),
 )
 
 
@@ -709,8 +764,7 @@ def run_case(
             emu.pump()
 
         node = ControllerNode(
-            cfg, ctrl_bus, RunOptions(lockstep=True, on_idle=idle, recorder=recorder,
-                                      wall_ns=wall)
+            cfg, ctrl_bus, RunOptions(lockstep=True, on_idle=idle, recorder=recorder, wall_ns=wall)
         )
         res = node.execute()
     finally:
@@ -742,8 +796,7 @@ def run_case(
         cycles=len(res.records),
         onset_cycle=onset,
         latched_cycle=latched,
-        peak_current_permille=max((abs(r.safe.current_permille) for r in res.records),
-                                  default=0.0),
+        peak_current_permille=max((abs(r.safe.current_permille) for r in res.records), default=0.0),
         current_limit_permille=limit,
         peak_contact_torque_nm=max(contact, default=0.0),
         stale_cycles=sum(stale),
@@ -773,8 +826,7 @@ def _check_log(path: str, cycles: int) -> tuple[bool, list[str]]:
 def matrix_markdown(results: Iterable[CaseResult]) -> str:
     """The matrix as a markdown table (README)."""
     rows = [
-        "| fault | spec | expected | outcome | reaction | bound | peak \\|I\\| / limit ‰ "
-        "| log |",
+        "| fault | spec | expected | outcome | reaction | bound | peak \\|I\\| / limit ‰ | log |",
         "|---|---|---|---|---|---|---|---|",
     ]
     for r in results:
@@ -786,8 +838,10 @@ def matrix_markdown(results: Iterable[CaseResult]) -> str:
             if r.stale_cycles:
                 extra.append(f"{r.stale_cycles} stale")
             if r.collisions:
-                extra.append(f"{r.collisions} collision{'s' if r.collisions > 1 else ''}, "
-                             f"contact ≤ {r.peak_contact_torque_nm:.0f} N·m")
+                extra.append(
+                    f"{r.collisions} collision{'s' if r.collisions > 1 else ''}, "
+                    f"contact ≤ {r.peak_contact_torque_nm:.0f} N·m"
+                )
             if r.send_retries:
                 extra.append(f"{r.send_retries} retries, {r.send_errors} lost")
             if extra:
@@ -799,11 +853,21 @@ def matrix_markdown(results: Iterable[CaseResult]) -> str:
             reaction = "—" if rc is None else f"{rc} cycles after onset"
             if c.spec.startswith("wall"):
                 outcome += f" (contact ≤ {r.peak_contact_torque_nm:.0f} N·m)"
-        log = "—" if r.log_cycles_continuous is None else (
-            "continuous" if r.log_cycles_continuous else "GAP"
+        log = (
+            "—"
+            if r.log_cycles_continuous is None
+            else ("continuous" if r.log_cycles_continuous else "GAP")
         )
         mark = "" if r.ok else " **FAIL**"
-        cells = (c.name, f"`{c.spec or '—'}`", expected, outcome + mark, reaction, c.bound,
-                 f"{r.peak_current_permille:.0f} / {r.current_limit_permille:.0f}", log)
+        cells = (
+            c.name,
+            f"`{c.spec or '—'}`",
+            expected,
+            outcome + mark,
+            reaction,
+            c.bound,
+            f"{r.peak_current_permille:.0f} / {r.current_limit_permille:.0f}",
+            log,
+        )
         rows.append("| " + " | ".join(x.replace("|", "\\|") for x in cells) + " |")
     return "\n".join(rows) + "\n"

@@ -43,8 +43,14 @@ def listen(bus: can.BusABC, seconds: float) -> tuple[dict[int, str], list[dict[s
                 nodes[cid - HEARTBEAT_BASE] = state.name
         elif EMCY_BASE < cid <= EMCY_BASE + 127 and len(msg.data) == EMCY_SIZE:
             code = int.from_bytes(msg.data[0:2], "little")
-            emcys.append({"node": cid - EMCY_BASE, "code": f"0x{code:04X}",
-                          "name": error_name(code), "error_register": msg.data[2]})
+            emcys.append(
+                {
+                    "node": cid - EMCY_BASE,
+                    "code": f"0x{code:04X}",
+                    "name": error_name(code),
+                    "error_register": msg.data[2],
+                }
+            )
     return nodes, emcys
 
 
@@ -86,13 +92,16 @@ def status(cfg: Config, bus: can.BusABC, listen_s: float = 1.0) -> dict[str, Any
         "name": _read(enc, EncoderObj.DEVICE_NAME),
         "position_increments": pos,
         "increments_per_rev": res,
-        "position_deg": None if pos is None or not res else math.degrees(
-            int(pos) * 2 * math.pi / int(res)),
+        "position_deg": None
+        if pos is None or not res
+        else math.degrees(int(pos) * 2 * math.pi / int(res)),
     }
     if not nodes and word is None and pos is None:
-        raise DeviceError(f"{bus.channel_info}: no CANopen node answered or sent a heartbeat "
-                          f"within {listen_s:g} s (drive node {c.drive_node}, encoder node "
-                          f"{c.encoder_node})")
+        raise DeviceError(
+            f"{bus.channel_info}: no CANopen node answered or sent a heartbeat "
+            f"within {listen_s:g} s (drive node {c.drive_node}, encoder node "
+            f"{c.encoder_node})"
+        )
     return out
 
 
@@ -103,8 +112,9 @@ def estop(cfg: Config, bus: can.BusABC) -> dict[str, Any]:
     drive did not acknowledge the quick stop.
     """
     c = cfg.can
-    drive = BusSdoClient(bus, c.drive_node, drive_od(c.drive_node),
-                         timeout_s=min(0.2, c.sdo_timeout_s))
+    drive = BusSdoClient(
+        bus, c.drive_node, drive_od(c.drive_node), timeout_s=min(0.2, c.sdo_timeout_s)
+    )
     quick_stop: str
     try:
         drive.write(DriveObj.CONTROLWORD, 0, int(Controlword.QUICK_STOP))
@@ -113,9 +123,13 @@ def estop(cfg: Config, bus: can.BusABC) -> dict[str, Any]:
         quick_stop = f"not acknowledged: {exc}"
     finally:
         send_nmt(bus, NmtCommand.STOP, 0)
-    out = {"quick_stop": quick_stop, "nmt_stop": "sent to all nodes",
-           "nmt_state_after": NmtState.STOPPED.name}
+    out = {
+        "quick_stop": quick_stop,
+        "nmt_stop": "sent to all nodes",
+        "nmt_state_after": NmtState.STOPPED.name,
+    }
     if quick_stop != "acknowledged":
-        raise DeviceError(f"NMT stop sent to all nodes, but the drive's quick stop was "
-                          f"{quick_stop}")
+        raise DeviceError(
+            f"NMT stop sent to all nodes, but the drive's quick stop was {quick_stop}"
+        )
     return out

@@ -181,13 +181,17 @@ def run_in_process(
     try:
         # one supervision clock for both sides: SYNCs sent × period (RunOptions.virtual_time)
         nodes: list[ControllerNode] = []
-        emu = EmulatorNode(cfg, emu_bus, lockstep=True,
-                           wall_ns=lambda: nodes[0].wall_ns() if nodes else 0)
+        emu = EmulatorNode(
+            cfg, emu_bus, lockstep=True, wall_ns=lambda: nodes[0].wall_ns() if nodes else 0
+        )
         if on_emulator is not None:
             on_emulator(emu)
         emu.boot()
-        node = ControllerNode(cfg, ctrl_bus, RunOptions(lockstep=True, on_idle=emu.pump,
-                                                       recorder=recorder, virtual_time=True))
+        node = ControllerNode(
+            cfg,
+            ctrl_bus,
+            RunOptions(lockstep=True, on_idle=emu.pump, recorder=recorder, virtual_time=True),
+        )
         nodes.append(node)
         with stop_on_signals(node.request_stop):
             res = node.execute()

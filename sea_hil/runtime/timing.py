@@ -24,6 +24,7 @@ class TimingStats:
     compute_us: list[float] = field(default_factory=list)
     feedback_latency_us: list[float] = field(default_factory=list)
     missed_deadlines: int = 0
+    skipped_cycles: int = 0  # cycles skipped after a stall (no SYNC sent for them)
 
     def add(
         self, period_error_us: float, compute_us: float, latency_us: float | None, missed: bool
@@ -47,5 +48,6 @@ class TimingStats:
             "compute_us": stats(self.compute_us),
             "feedback_latency_us": stats(self.feedback_latency_us),
             "missed_deadlines": self.missed_deadlines,
+            "skipped_cycles": self.skipped_cycles,
             "deadline_tolerance_us": self.tolerance_us,
         }

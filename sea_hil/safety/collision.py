@@ -189,8 +189,14 @@ class CollisionMonitor:
             excess = self._excess(self._tau)
             event = self._advance(q_rad, self._tau, excess)
         return CollisionStatus(
-            self.state, self._tau, abs(excess), p.detector, self._q_d_raw, self.contacts,
-            self.compliant, event,
+            self.state,
+            self._tau,
+            abs(excess),
+            p.detector,
+            self._q_d_raw,
+            self.contacts,
+            self.compliant,
+            event,
         )
 
     def _residual(self, q: float, dq: float, s_raw: float) -> None:

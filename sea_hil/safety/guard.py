@@ -26,6 +26,9 @@ class Health:
     drive_heartbeat_lost: bool = False
     encoder_heartbeat_lost: bool = False
     bus_error: str | None = None
+    # False for a cycle the controller itself skipped after a stall of its own: no SYNC was
+    # sent, so no sample was owed, and the devices are not stale for it.
+    sample_owed: bool = True
 
 
 @dataclass(frozen=True, slots=True)
@@ -130,7 +133,15 @@ class Guard:
             request_nm = mon.compliant_torque_nm(
                 obs.q_rad, obs.theta_rad, estimates.dtheta_rad_s, estimates.dob_torque_nm
             )
-        trip = wd.check(obs.t_ns, fresh, health.overrun, obs.q_rad, obs.theta_rad, speed)
+        trip = wd.check(
+            obs.t_ns,
+            fresh,
+            health.overrun,
+            obs.q_rad,
+            obs.theta_rad,
+            speed,
+            owed=health.sample_owed,
+        )
         if trip is not None:
             lim = self.limiter.apply(0.0, immediate=True)
             return SafeCommand(0.0, 0.0, True, SafetyStatus(trip.reason, trip.detail, lim, coll))

@@ -80,6 +80,12 @@ class CurrentLimiter:
         self._out = out
         self._h = self._a * self._h + (1.0 - self._a) * out * out
         return LimitedCurrent(
-            out, limit, self.limit_permille, clamped, slewed, self._derated,
-            math.sqrt(self._h), invalid,
+            out,
+            limit,
+            self.limit_permille,
+            clamped,
+            slewed,
+            self._derated,
+            math.sqrt(self._h),
+            invalid,
         )

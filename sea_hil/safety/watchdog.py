@@ -81,12 +81,18 @@ class Watchdog:
         q_rad: float,
         theta_rad: float,
         link_speed_rad_s: float,
+        owed: bool = True,
     ) -> Trip | None:
-        """One cycle; returns the latched trip (old or new) or None."""
+        """One cycle; returns the latched trip (old or new) or None.
+
+        ``owed`` False: a cycle the controller skipped itself (no SYNC sent); it neither
+        counts as stale nor ends a stale streak.
+        """
         if self.trip is not None:
             return self.trip
         lim = self.limits
-        self._stale = 0 if fresh else self._stale + 1
+        if owed:
+            self._stale = 0 if fresh else self._stale + 1
         if self._stale >= lim.stale_feedback_cycles:
             return self._latch(
                 FaultReason.STALE_FEEDBACK, f"no feedback for {self._stale} cycles", t_ns
