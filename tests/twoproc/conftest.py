@@ -122,6 +122,23 @@ class Backend:
     def emulate(self, *extra: str) -> Proc:
         return self.start([*SEA_HIL, "emulate", "--bus", self.bus, *extra])
 
+    def start_run(self, *extra: str) -> Proc:
+        """A long lockstep ``sea-hil run`` (60 s) in the background, to be stopped by the test."""
+        return self.start(
+            [
+                *SEA_HIL,
+                "run",
+                "--bus",
+                self.bus,
+                "--lockstep",
+                "--no-log",
+                "--duration",
+                "60",
+                *extra,
+            ],
+            ready=False,
+        )
+
     def sea_hil(self, *args: str, timeout_s: float = 120.0) -> subprocess.CompletedProcess[str]:
         return subprocess.run(
             [*self.prefix, *SEA_HIL, *args],

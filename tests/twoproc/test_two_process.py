@@ -18,7 +18,6 @@ from sea_hil.sim import simulate
 
 from .conftest import (
     IN_VM,
-    SEA_HIL,
     SLOW,
     Backend,
     parse_candump,
@@ -148,22 +147,7 @@ def test_emulator_killed_latches_stale_feedback(backend: Backend, tmp_path: Path
     )
     listener = backend.listen()
     emu = backend.emulate("--lockstep")
-    run = backend.start(
-        [
-            *SEA_HIL,
-            "run",
-            "--bus",
-            backend.bus,
-            "--lockstep",
-            "--json",
-            "--no-log",
-            "--config",
-            cfg,
-            "--duration",
-            "60",
-        ],
-        ready=False,
-    )
+    run = backend.start_run("--json", "--config", cfg)
     wait_for_frame(listener, 0x201, count=50, timeout_s=60)  # the loop is running
     emu.stop(signal.SIGKILL)
     listener.stop()
@@ -178,21 +162,7 @@ def test_emulator_killed_latches_stale_feedback(backend: Backend, tmp_path: Path
 def test_controller_killed_drive_quick_stops(backend: Backend) -> None:
     listener = backend.listen()
     emu = backend.emulate("--lockstep")  # heartbeats are on the wall clock in any mode
-    run = backend.start(
-        [
-            *SEA_HIL,
-            "run",
-            "--bus",
-            backend.bus,
-            "--lockstep",
-            "--no-log",
-            "--controller",
-            "rrc",
-            "--duration",
-            "60",
-        ],
-        ready=False,
-    )
+    run = backend.start_run("--controller", "rrc")
     wait_for_frame(listener, 0x201, count=50, timeout_s=60)
     run.stop(signal.SIGKILL)
     wait_for_frame(listener, 0x81, timeout_s=10)  # the drive's EMCY
@@ -212,22 +182,7 @@ def test_controller_killed_drive_quick_stops(backend: Backend) -> None:
 def test_sigint_leaves_drive_disabled_and_stopped(backend: Backend) -> None:
     listener = backend.listen()
     emu = backend.emulate("--lockstep")
-    run = backend.start(
-        [
-            *SEA_HIL,
-            "run",
-            "--bus",
-            backend.bus,
-            "--lockstep",
-            "--no-log",
-            "--json",
-            "--controller",
-            "l1rrc",
-            "--duration",
-            "60",
-        ],
-        ready=False,
-    )
+    run = backend.start_run("--json", "--controller", "l1rrc")
     wait_for_frame(listener, 0x201, count=50, timeout_s=60)
     code = run.stop(signal.SIGINT)
     wait_for_frame(listener, NMT, bytes([0x02, 0x02]))
