@@ -248,11 +248,7 @@ class EmulatedNode(ABC):
         if handler is None and heartbeat and cob & 0x7F in self._consumers:
             handler = self._on_consumed_heartbeat(cob & 0x7F)
         if handler is None:
-            ours = not msg.is_extended_id and cob & 0x7F == self.node_id and cob <= 0x7FF
-            if ours:
-                stats.unknown += 1
-            else:
-                stats.foreign += 1
+            stats.count_unrouted(cob, msg.is_extended_id, self.node_id)
             return
         if msg.is_remote_frame:
             stats.malformed += 1

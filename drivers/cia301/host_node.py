@@ -104,11 +104,7 @@ class HostNode(ABC):
         cob = msg.arbitration_id
         handler = None if msg.is_extended_id else self._routes.get(cob)
         if handler is None:
-            ours = not msg.is_extended_id and cob & 0x7F == self.node_id and cob <= 0x7FF
-            if ours:
-                stats.unknown += 1
-            else:
-                stats.foreign += 1
+            stats.count_unrouted(cob, msg.is_extended_id, self.node_id)
             return
         if msg.is_remote_frame:
             stats.malformed += 1
