@@ -188,6 +188,7 @@ def load_run(path: str | os.PathLike[str]) -> RunLog:
                                         str(msg.data.get("message", ""))))
     except RecordError as exc:
         raise UsageError(f"not a readable MCAP log: {exc}") from None
+    states.sort(key=lambda s: int(s["cycle"]))  # cycle order, as the run computed its metrics
     where = str(p)
     if recovery is not None and not meta:
         raise ConfigError(f"{where}: not a complete MCAP file and nothing readable in it "

@@ -550,10 +550,14 @@ class ControllerNode:
                     # The controller's filters must not fall behind real time: the skipped
                     # cycles run as stale ones (no sample, nothing sent) and are logged.
                     stale = replace(health, fresh=False, sample_owed=False)
+                    # their times lie between the last sample and now, before the next SYNC,
+                    # so log times never go back
+                    now = self.wall_ns() - self._last_sync_ns_at_start
+                    step_ns = max(1, (now - rec.t_ns) // (behind + 1))
                     for j in range(behind):
                         skipped = self.cycle.step(
                             k + j, rec.q_rad, rec.theta_rad, rec.current_meas_permille, stale,
-                            rec.t_ns + (j + 1) * self.period_ns,  # log times never go back
+                            rec.t_ns + (j + 1) * step_ns,
                         )
                         res.records.append(skipped)
                         if chan is not None and rec_sink is not None:
