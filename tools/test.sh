@@ -25,6 +25,8 @@ echo "== ruff"
 "$vpy" -m ruff check .
 echo "== mypy"
 "$vpy" -m mypy sea_hil drivers
+echo "== structure: import layers, circles, sizes"
+"$vpy" tools/check_structure.py
 
 echo "== pytest: unit, integration, two-process (udp_multicast in a private netns)"
 "$vpy" -m pytest -q "$@"
