@@ -82,9 +82,12 @@ class Violation:
     line: int
     rule: str
     message: str
+    details: tuple[str, ...] = ()
+    """Extra lines printed indented below the violation (e.g. every edge of a circle)."""
 
     def __str__(self) -> str:
-        return f"{self.path}:{self.line}: {self.rule}: {self.message}"
+        head = f"{self.path}:{self.line}: {self.rule}: {self.message}"
+        return "\n".join([head, *(f"    {d}" for d in self.details)])
 
 
 @dataclass(slots=True)
@@ -281,12 +284,18 @@ def check_circles(tree: Tree) -> list[Violation]:
     for members in strongly_connected(tree):
         circle = shortest_circle(tree, members)
         chain = " → ".join(f"{e.source} ({where(e)})" for e in circle) + f" → {members[0]}"
+        inside = set(members)
+        edges = sorted(
+            {f"{e.source} → {e.target} ({where(e)})" for e in tree.edges()
+             if e.source in inside and e.target in inside}
+        )  # fmt: skip
         found.append(
             Violation(
                 circle[0].path,
                 circle[0].line,
                 "circle",
                 f"import circle of {len(members)} modules [{', '.join(members)}]: {chain}",
+                ("edges inside the circle (cut one per loop):", *edges),
             )
         )
     return found

@@ -65,7 +65,7 @@ def violations(
     code, lines = run(write(tmp_path, {**CLEAN, **changes}), capsys)
     assert code == 1, lines
     assert lines[-1].startswith("check_structure: ")
-    return lines[:-1]
+    return [line for line in lines[:-1] if not line.startswith("    ")]  # details dropped
 
 
 def test_clean_tree_passes_with_summary(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
@@ -94,6 +94,12 @@ def test_circle_through_function_level_and_type_checking_imports(
     assert len(found) == 1, found
     assert found[0].startswith("sea_hil/build.py:4: circle: import circle of 2 modules")
     assert "sea_hil.build (sea_hil/build.py:4) → sea_hil.config (sea_hil/config.py:2)" in found[0]
+    _, lines = run(tmp_path, capsys)
+    assert lines[1:4] == [
+        "    edges inside the circle (cut one per loop):",
+        "    sea_hil.build → sea_hil.config (sea_hil/build.py:4)",
+        "    sea_hil.config → sea_hil.build (sea_hil/config.py:2)",
+    ]
 
 
 def test_relative_import_circle_and_self_import(
