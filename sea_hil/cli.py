@@ -15,7 +15,7 @@ from typing import TYPE_CHECKING, Any
 from sea_hil import __version__
 from sea_hil.cli_format import compare_table, metrics_table, to_json
 from sea_hil.config import Config, load_config, override, to_yaml
-from sea_hil.errors import BusError, ConfigError, SafetyFault, SeaHilError, UsageError
+from sea_hil.errors import BusError, ConfigError, SeaHilError, UsageError
 
 if TYPE_CHECKING:
     from sea_hil.runtime.bus import BusSpec
@@ -378,7 +378,7 @@ def write_demo_report(logs: list[Path], base: Path | None) -> None:
 
 def cmd_status(args: argparse.Namespace) -> int:
     from sea_hil.runtime.bus import open_bus
-    from sea_hil.runtime.inspect import status
+    from sea_hil.runtime.probe import status
 
     cfg = resolve_config(args)
     spec = bus_spec(args, cfg)
@@ -404,7 +404,7 @@ def cmd_status(args: argparse.Namespace) -> int:
 
 def cmd_estop(args: argparse.Namespace) -> int:
     from sea_hil.runtime.bus import open_bus
-    from sea_hil.runtime.inspect import estop
+    from sea_hil.runtime.probe import estop
 
     cfg = resolve_config(args)
     spec = bus_spec(args, cfg)
@@ -532,9 +532,6 @@ def main(argv: Sequence[str] | None = None) -> int:
     except BusError as exc:
         print(f"sea-hil: bus error: {exc}", file=sys.stderr)
         return EXIT_BUS
-    except SafetyFault as exc:
-        print(f"sea-hil: safety fault: {exc}", file=sys.stderr)
-        return EXIT_FAULT
     except SeaHilError as exc:
         print(f"sea-hil: error: {exc}", file=sys.stderr)
         return EXIT_USAGE

@@ -8,9 +8,9 @@
     ├── BusError(OSError)              a CAN bus cannot be opened or used (CLI exit 3)
     │   └── DeviceError                a device answered wrongly or not at all
     │       └── FeedbackTimeout(TimeoutError)  no feedback within its deadline
-    └── SafetyFault(RuntimeError)      a run ended in a latched safety fault (CLI exit 1)
 
-Inside the 1 kHz cycle a trip is data (a safety status), never an exception.
+Inside the 1 kHz cycle a trip is data (a safety status), never an exception: a run that
+ended in a latched trip returns it as its exit reason (CLI exit 1).
 """
 
 from __future__ import annotations
@@ -38,7 +38,3 @@ class DeviceError(BusError):
 
 class FeedbackTimeout(DeviceError, TimeoutError):
     """Feedback from a device did not arrive within its deadline."""
-
-
-class SafetyFault(SeaHilError, RuntimeError):
-    """A run ended because the safety layer latched a fault."""

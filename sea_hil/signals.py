@@ -1,6 +1,6 @@
 """Plain values passed between the stages of one cycle.
 
-SYNC k ─► Observation ─► Controller.step ─► Command ─► safety ─► SafeCommand ─► drive.
+SYNC k ─► Observation ─► Controller.step ─► TorqueRequest ─► safety ─► SafeCommand ─► drive.
 All values are SI (rad, rad/s, N·m, s) except currents, which are in ‰ of the drive's rated
 current, as on the CAN side.
 """
@@ -24,7 +24,7 @@ class Observation:
 
 
 @dataclass(frozen=True, slots=True)
-class Command:
+class TorqueRequest:
     """The controller's wish for the motor, before safety limits."""
 
     torque_nm: float  # motor torque τ_m, N·m

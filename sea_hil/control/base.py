@@ -13,7 +13,7 @@ from collections import deque
 from dataclasses import dataclass
 
 from sea_hil.control.estimators import BackwardDifference, DisturbanceObserver
-from sea_hil.signals import Command, Estimates, Observation
+from sea_hil.signals import Estimates, Observation, TorqueRequest
 
 NAN = math.nan
 
@@ -72,7 +72,7 @@ class Controller(ABC):
         self._torque_history = deque([0.0] * n, maxlen=n or None)
         self._reset_law()
 
-    def step(self, obs: Observation) -> Command:
+    def step(self, obs: Observation) -> TorqueRequest:
         """One control period: observation at sample k → motor torque command (N·m)."""
         if obs.fresh or self._prev_t_ns is None:
             dt_s = None
@@ -93,7 +93,7 @@ class Controller(ABC):
         tau_dob = self._dob.update(acted, dtheta)
         u, u1, u2 = self._acceleration(obs, dq, dtheta)
         self._last = self._estimates(dq, dtheta, tau_dob, u1, u2)
-        return Command(self.plant.motor_inertia_kg_m2 * u + tau_dob)
+        return TorqueRequest(self.plant.motor_inertia_kg_m2 * u + tau_dob)
 
     def estimates(self) -> Estimates:
         """Internal signals after the last ``step``, for logging."""

@@ -1,7 +1,7 @@
 """The guard: collision reaction, watchdog, current limiter, applied to every cycle.
 
 reference q_d ─► collision reaction (clamp at a contact) ─► the controller gets it;
-Command (N·m) ─► collision monitor (σ̂22 or residual; reaction ``stop`` latches a fault)
+TorqueRequest (N·m) ─► collision monitor (σ̂22 or residual; reaction ``stop`` latches a fault)
 ─► watchdog (latched fault → zero current, quick stop) ─► N·m → ‰ through K_t
 ─► current limiter (lowered while in contact) ─► SafeCommand.
 """
@@ -13,7 +13,7 @@ from dataclasses import dataclass
 from sea_hil.safety.collision import CollisionMonitor, CollisionStatus
 from sea_hil.safety.limiter import CurrentLimiter, LimitedCurrent
 from sea_hil.safety.watchdog import FaultReason, Trip, Watchdog
-from sea_hil.signals import Command, Estimates, Observation
+from sea_hil.signals import Estimates, Observation, TorqueRequest
 
 
 @dataclass(frozen=True, slots=True)
@@ -88,7 +88,7 @@ class Guard:
 
     def apply(
         self,
-        cmd: Command,
+        cmd: TorqueRequest,
         obs: Observation,
         health: Health,
         estimates: Estimates | None = None,

@@ -14,7 +14,7 @@ from sea_hil import build
 from sea_hil.config import Config
 from sea_hil.safety.collision import ContactState
 from sea_hil.safety.guard import Health
-from sea_hil.signals import Command, Estimates, Observation
+from sea_hil.signals import Estimates, Observation, TorqueRequest
 
 from .conftest import config
 
@@ -117,7 +117,7 @@ def test_guard_output_is_finite_and_within_its_limits(
             assert math.isfinite(q_d)
         obs = Observation(k * 1_000_000, s.q, s.theta, q_d, 0.0, 0.0, s.fresh)
         est = Estimates(s.dq, s.dtheta, s.dob, NAN, (NAN, s.sigma22, NAN), (NAN,) * 4, 0.0, 0.0)
-        safe = guard.apply(Command(s.torque), obs, s.health, est)
+        safe = guard.apply(TorqueRequest(s.torque), obs, s.health, est)
         i = safe.current_permille
         assert math.isfinite(i) and math.isfinite(safe.torque_nm)
         assert abs(i) <= limit and abs(i) <= safe.status.limiter.limit_permille
