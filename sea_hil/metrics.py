@@ -1,6 +1,8 @@
 """Step-response and run metrics, computed from logged signals alone (pure numpy).
 
 Used identically by ``sim``, ``run`` and ``report``, so their JSON can be compared key by key.
+``METRIC_LABELS`` is the one table of how each figure is named and shown; every printer (the
+CLI's tables, ``report --compare``, the demo report) reads it.
 """
 
 from __future__ import annotations
@@ -14,6 +16,63 @@ import numpy as np
 from numpy.typing import NDArray
 
 Array = NDArray[np.float64]
+
+
+@dataclass(frozen=True)
+class MetricLabel:
+    """How one figure of a run summary is shown."""
+
+    label: str  # full name, e.g. "settling time 2 %"
+    unit: str  # "" for a count
+    digits: int  # decimals in a run's table and in a comparison of two runs
+    heading: str = ""  # name in a report column (default: label)
+    short: str = ""  # name in a 12-character terminal column (default: heading)
+
+    @property
+    def column(self) -> str:
+        """The report column's name."""
+        return self.heading or self.label
+
+    @property
+    def abbrev(self) -> str:
+        """The terminal column's name."""
+        return self.short or self.column
+
+
+#: Every figure of a run summary by its key (a dotted path into nested dicts), in the order
+#: of a run's metrics table.
+METRIC_LABELS: dict[str, MetricLabel] = {
+    "static_error_deg": MetricLabel("static error", "°", 4, short="static err"),
+    "overshoot_pct": MetricLabel("overshoot", "%", 3),
+    "rise_time_s": MetricLabel("rise time 10–90 %", "s", 3),
+    "settling_time_s": MetricLabel("settling time 2 %", "s", 3, heading="settling 2 %",
+                                   short="settle"),
+    "t50_s": MetricLabel("t50", "s", 3),
+    "peak_current_permille": MetricLabel("peak current", "‰", 0, short="peak I"),
+    "current_limit_permille": MetricLabel("current limit", "‰", 0),
+    "peak_link_speed_dps": MetricLabel("peak link speed", "°/s", 1, heading="peak q̇"),
+    "peak_contact_torque_nm": MetricLabel("peak contact torque", "N·m", 2),
+    "rms_tracking_error_deg": MetricLabel("RMS tracking error", "°", 3),
+    "cycles": MetricLabel("cycles", "", 0),
+    "timing.period_error_us.p50": MetricLabel("period error p50", "µs", 1),
+    "timing.period_error_us.p99": MetricLabel("period error p99", "µs", 1),
+    "timing.period_error_us.max": MetricLabel("period error max", "µs", 1),
+    "timing.compute_us.p50": MetricLabel("compute p50", "µs", 1),
+    "timing.compute_us.p99": MetricLabel("compute p99", "µs", 1),
+    "timing.feedback_latency_us.p99": MetricLabel("feedback latency p99", "µs", 1),
+    "timing.missed_deadlines": MetricLabel("missed deadlines", "", 0),
+}
+
+
+def fmt_value(value: Any, digits: int = 3) -> str:
+    """A figure as text: ``digits`` decimals for a float, "—" for None."""
+    if value is None:
+        return "—"
+    if isinstance(value, float):
+        if not math.isfinite(value):
+            return str(value)
+        return f"{value:.{digits}f}"
+    return str(value)
 
 
 @dataclass(frozen=True)

@@ -1,4 +1,7 @@
-"""Link position references q_d(t): step, ramp, sine, or a CSV file (t_s, q_d_deg)."""
+"""Link position references q_d(t): step, ramp, sine, or a CSV file (t_s, q_d_deg).
+
+``with_trajectory`` reads the one-string form of a reference (``run --trajectory``).
+"""
 
 from __future__ import annotations
 
@@ -8,8 +11,8 @@ import math
 from collections.abc import Callable
 from pathlib import Path
 
-from sea_hil.config import ScenarioConfig
-from sea_hil.errors import ConfigError
+from sea_hil.config import Config, ScenarioConfig, override
+from sea_hil.errors import ConfigError, UsageError
 
 Reference = Callable[[float], float]  # t in s since the start → q_d in rad
 
@@ -88,3 +91,36 @@ def reference(sc: ScenarioConfig) -> Reference:
         return sine(a, b, sc.step_time_s, sc.sine_frequency_hz)
     assert sc.file is not None  # validated by config
     return from_csv(sc.file)
+
+
+#: The scenario keys set by the numbers after a kind in a trajectory spec, in order.
+_SPEC_KEYS = {
+    "step": ("scenario.target_deg",),
+    "ramp": ("scenario.target_deg", "scenario.ramp_speed_dps"),
+    "sine": ("scenario.target_deg", "scenario.sine_frequency_hz"),
+}
+
+
+def with_trajectory(cfg: Config, text: str, source: str = "--trajectory") -> Config:
+    """``cfg`` with the reference of a spec: ``step:DEG``, ``ramp[:DEG[:DPS]]``,
+    ``sine[:AMPL_DEG[:HZ]]`` or a CSV file (validated now: nothing starts on a bad file).
+
+    Raises UsageError naming ``source`` for a malformed spec, ConfigError for a bad file.
+    """
+    kind, _, rest = text.partition(":")
+    parts = [p for p in rest.split(":") if p]
+    try:
+        nums = [float(p) for p in parts]
+    except ValueError:
+        raise UsageError(f"{source} {text!r}: expected step:DEG, ramp[:DEG[:DPS]], "
+                         f"sine[:AMPL[:HZ]] or a CSV file") from None
+    keys = _SPEC_KEYS.get(kind)
+    if keys is not None and len(nums) <= len(keys) and (kind != "step" or nums):
+        values: dict[str, object] = {"scenario.trajectory": kind}
+        values.update(zip(keys, nums, strict=False))
+        return override(cfg, source, **values)
+    if Path(text).is_file():
+        from_csv(text)
+        return override(cfg, source, **{"scenario.trajectory": "file", "scenario.file": text})
+    raise UsageError(f"{source} {text!r}: expected step:DEG, ramp[:DEG[:DPS]], "
+                     f"sine[:AMPL[:HZ]] or an existing CSV file (t_s,q_d_deg)")

@@ -14,27 +14,25 @@ from pathlib import Path
 from typing import Any
 
 from sea_hil.errors import UsageError
+from sea_hil.metrics import METRIC_LABELS, fmt_value
 from sea_hil.report.log import RunLog, load_run
 from sea_hil.report.plots import plot_demo
 from sea_hil.report.report import report_of
 
-#: (key, header, digits) of the table's columns.
+#: (key, decimals) of the table's columns; headings from ``METRIC_LABELS``.
 COLUMNS = (
-    ("static_error_deg", "static error (°)", 4),
-    ("overshoot_pct", "overshoot (%)", 2),
-    ("t50_s", "t50 (s)", 3),
-    ("settling_time_s", "settling 2 % (s)", 3),
-    ("peak_current_permille", "peak current (‰)", 0),
-    ("peak_link_speed_dps", "peak q̇ (°/s)", 0),
+    ("static_error_deg", 4),
+    ("overshoot_pct", 2),
+    ("t50_s", 3),
+    ("settling_time_s", 3),
+    ("peak_current_permille", 0),
+    ("peak_link_speed_dps", 0),
 )
 
 
-def _cell(value: Any, digits: int) -> str:
-    if value is None:
-        return "—"
-    if isinstance(value, float):
-        return f"{value:.{digits}f}"
-    return str(value)
+def _heading(key: str) -> str:
+    lab = METRIC_LABELS[key]
+    return f"{lab.column} ({lab.unit})"
 
 
 def markdown(logs: Sequence[RunLog], rows: Sequence[dict[str, Any]], figure: str) -> str:
@@ -48,11 +46,11 @@ def markdown(logs: Sequence[RunLog], rows: Sequence[dict[str, Any]], figure: str
         f"controllers assume the nominal load of {logs[0].cfg.plant.nominal_load_kg:g} kg. "
         "Figures computed from the logs (`sea-hil report`).",
         "",
-        "| controller | load (kg) | " + " | ".join(h for _, h, _ in COLUMNS) + " | exit |",
+        "| controller | load (kg) | " + " | ".join(_heading(k) for k, _ in COLUMNS) + " | exit |",
         "|---|---:|" + "---:|" * len(COLUMNS) + "---|",
     ]
     for log, m in zip(logs, rows, strict=True):
-        cells = " | ".join(_cell(m.get(k), d) for k, _, d in COLUMNS)
+        cells = " | ".join(fmt_value(m.get(k), d) for k, d in COLUMNS)
         faults = m.get("faults") or []
         exit_ = m.get("exit", "?") + (f" ({faults[0]['reason']})" if faults else "")
         lines.append(f"| {log.cfg.controller.kind} | {log.cfg.plant.load_kg:g} | {cells} | "

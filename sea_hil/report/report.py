@@ -12,6 +12,7 @@ from __future__ import annotations
 import math
 from typing import Any
 
+from sea_hil.metrics import METRIC_LABELS
 from sea_hil.report.log import RunLog
 from sea_hil.report.summary import run_summary_of
 
@@ -36,26 +37,13 @@ def log_timing(log: RunLog) -> dict[str, Any] | None:
 
 # ------------------------------------------------------------------ comparison
 
-#: (label, unit, digits, key path) of the rows of a comparison.
-COMPARE_ROWS: tuple[tuple[str, str, int, tuple[str, ...]], ...] = (
-    ("static error", "°", 4, ("static_error_deg",)),
-    ("RMS tracking error", "°", 3, ("rms_tracking_error_deg",)),
-    ("overshoot", "%", 3, ("overshoot_pct",)),
-    ("rise time 10–90 %", "s", 3, ("rise_time_s",)),
-    ("t50", "s", 3, ("t50_s",)),
-    ("settling time 2 %", "s", 3, ("settling_time_s",)),
-    ("peak current", "‰", 0, ("peak_current_permille",)),
-    ("current limit", "‰", 0, ("current_limit_permille",)),
-    ("peak link speed", "°/s", 1, ("peak_link_speed_dps",)),
-    ("peak contact torque", "N·m", 2, ("peak_contact_torque_nm",)),
-    ("cycles", "", 0, ("cycles",)),
-    ("period error p50", "µs", 1, ("timing", "period_error_us", "p50")),
-    ("period error p99", "µs", 1, ("timing", "period_error_us", "p99")),
-    ("period error max", "µs", 1, ("timing", "period_error_us", "max")),
-    ("compute p50", "µs", 1, ("timing", "compute_us", "p50")),
-    ("compute p99", "µs", 1, ("timing", "compute_us", "p99")),
-    ("feedback latency p99", "µs", 1, ("timing", "feedback_latency_us", "p99")),
-    ("missed deadlines", "", 0, ("timing", "missed_deadlines")),
+#: The figures of a comparison, in order (labels in ``METRIC_LABELS``).
+COMPARE_KEYS = (
+    "static_error_deg", "rms_tracking_error_deg", "overshoot_pct", "rise_time_s", "t50_s",
+    "settling_time_s", "peak_current_permille", "current_limit_permille", "peak_link_speed_dps",
+    "peak_contact_torque_nm", "cycles", "timing.period_error_us.p50",
+    "timing.period_error_us.p99", "timing.period_error_us.max", "timing.compute_us.p50",
+    "timing.compute_us.p99", "timing.feedback_latency_us.p99", "timing.missed_deadlines",
 )
 
 
@@ -91,12 +79,13 @@ def compare(a: RunLog, b: RunLog) -> dict[str, Any]:
         {"metric": "mode", "a": a.mode, "b": b.mode},
         {"metric": "exit", "a": ra.get("exit"), "b": rb.get("exit")},
     ]
-    for label, unit, _digits, path in COMPARE_ROWS:
+    for key in COMPARE_KEYS:
+        path, lab = tuple(key.split(".")), METRIC_LABELS[key]
         va, vb = _get(ta, path), _get(tb, path)
         if va is None and vb is None:
             continue
         diff = vb - va if _is_num(va) and _is_num(vb) else None
-        rows.append({"metric": ".".join(path), "label": label, "unit": unit,
+        rows.append({"metric": key, "label": lab.label, "unit": lab.unit,
                      "a": va, "b": vb, "difference": diff})
     rows.append({"metric": "faults", "a": _fault(ra), "b": _fault(rb)})
     return {"a": ra, "b": rb, "table": rows}

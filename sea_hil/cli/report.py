@@ -1,6 +1,6 @@
 """``sea-hil report`` and ``sea-hil replay``: reviewing a run from its MCAP log alone.
 
-Registered on the main parser by ``add_report_parsers(sub)``. Exit codes as ``sea-hil``:
+Registered on the main parser by ``add_parsers(sub)``. Exit codes as ``sea-hil``:
 0 ok, 1 replay found a mismatch, 2 bad usage, missing/unreadable file or a log without the
 needed metadata.
 """
@@ -11,9 +11,15 @@ import argparse
 from pathlib import Path
 from typing import Any
 
-from sea_hil.cli_format import fmt, metrics_table, to_json
+from sea_hil.cli.common import EXIT_OK
+from sea_hil.cli.format import metrics_table, to_json
+from sea_hil.metrics import METRIC_LABELS, fmt_value
+from sea_hil.report.log import RunLog, load_run
+from sea_hil.report.plots import plot_runs
+from sea_hil.report.replay import parse_overrides, replay
+from sea_hil.report.report import compare, log_timing, report_of
 
-EXIT_OK, EXIT_MISMATCH = 0, 1
+EXIT_MISMATCH = 1
 
 REPORT_HELP = """\
 Recompute a run's figures from its MCAP log alone (the configuration comes from the log's
@@ -35,7 +41,7 @@ all match; exit 1 with the first mismatch (cycle, field, logged, replayed, diffe
 tuning would have commanded differently on the same data."""
 
 
-def add_report_parsers(sub: Any) -> None:
+def add_parsers(sub: Any) -> None:
     """Add ``report`` and ``replay`` to the ``sea-hil`` subcommands."""
     rp = sub.add_parser("report", help="metrics, timing and faults of a run, from its MCAP log",
                         description=REPORT_HELP,
@@ -71,9 +77,6 @@ def add_report_parsers(sub: Any) -> None:
 
 
 def cmd_report(args: argparse.Namespace) -> int:
-    from sea_hil.report.log import load_run
-    from sea_hil.report.report import compare, report_of
-
     log = load_run(args.log)
     other = None if args.compare is None else load_run(args.compare)
     if other is None:
@@ -83,8 +86,6 @@ def cmd_report(args: argparse.Namespace) -> int:
         c = compare(log, other)
         print(to_json(c) if args.json else compare_text(log, other, c))
     if args.plot:
-        from sea_hil.report.plots import plot_runs
-
         logs = [log] if other is None else [log, other]
         labels = None if other is None else [f"A {log.label}", f"B {other.label}"]
         out = plot_runs(logs, Path(args.plot), labels)
@@ -94,7 +95,7 @@ def cmd_report(args: argparse.Namespace) -> int:
 
 
 def _stats(s: dict[str, Any]) -> str:
-    return "/".join(fmt(s[k], 1) for k in ("p50", "p99", "max"))
+    return "/".join(fmt_value(s[k], 1) for k in ("p50", "p99", "max"))
 
 
 def _timing_lines(t: dict[str, Any], lockstep: bool) -> list[str]:
@@ -113,10 +114,8 @@ def _timing_lines(t: dict[str, Any], lockstep: bool) -> list[str]:
     return lines
 
 
-def report_text(log: Any, m: dict[str, Any]) -> str:
+def report_text(log: RunLog, m: dict[str, Any]) -> str:
     """The report of one run (a ``RunLog`` and its ``report_of``) for the terminal."""
-    from sea_hil.report.report import log_timing
-
     cfg, sc, out, info = log.cfg, log.cfg.scenario, log.outcome, log.run_info
     lines = [f"report: {log.path}"]
     lines += [f"  note: {n}" for n in log.notes]
@@ -149,11 +148,8 @@ def report_text(log: Any, m: dict[str, Any]) -> str:
     return "\n".join(lines)
 
 
-def compare_text(a: Any, b: Any, c: dict[str, Any]) -> str:
+def compare_text(a: RunLog, b: RunLog, c: dict[str, Any]) -> str:
     """Two runs side by side (``compare``'s table)."""
-    from sea_hil.report.report import COMPARE_ROWS
-
-    digits = {".".join(path): d for _l, _u, d, path in COMPARE_ROWS}
     lines = [f"A: {a.path}", f"B: {b.path}"]
     lines += [f"  note (A): {n}" for n in a.notes] + [f"  note (B): {n}" for n in b.notes]
     head = f"  {'':<28} {'A':>14} {'B':>14} {'B − A':>14}"
@@ -164,9 +160,11 @@ def compare_text(a: Any, b: Any, c: dict[str, Any]) -> str:
         if row["metric"] == "faults":
             lines.append(f"  {name:<28} A: {row['a']}; B: {row['b']}")
             continue
-        d = digits.get(row["metric"], 3)
-        diff = fmt(row["difference"], d) if "difference" in row else ""
-        lines.append(f"  {name:<28} {fmt(row['a'], d):>14} {fmt(row['b'], d):>14} {diff:>14}")
+        lab = METRIC_LABELS.get(row["metric"])
+        d = 3 if lab is None else lab.digits
+        diff = fmt_value(row["difference"], d) if "difference" in row else ""
+        va, vb = fmt_value(row["a"], d), fmt_value(row["b"], d)
+        lines.append(f"  {name:<28} {va:>14} {vb:>14} {diff:>14}")
     return "\n".join(lines)
 
 
@@ -174,9 +172,6 @@ def compare_text(a: Any, b: Any, c: dict[str, Any]) -> str:
 
 
 def cmd_replay(args: argparse.Namespace) -> int:
-    from sea_hil.report.log import load_run
-    from sea_hil.report.replay import parse_overrides, replay
-
     log = load_run(args.log)
     overrides = parse_overrides(args.overrides, log.cfg)
     res = replay(log, overrides)
