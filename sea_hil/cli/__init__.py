@@ -29,8 +29,9 @@ def build_parser() -> argparse.ArgumentParser:
     )
     p.add_argument("--version", action="version", version=f"sea-hil {__version__}")
     sub = p.add_subparsers(dest="command", metavar="COMMAND", required=True)
-    sim.add_parsers(sub)  # sim, demo
+    sim.add_sim_parser(sub)
     hil.add_parsers(sub)  # emulate, run
+    sim.add_demo_parser(sub)
     status.add_parsers(sub)  # status, estop
     config.add_parsers(sub)
     report.add_parsers(sub)  # report, replay

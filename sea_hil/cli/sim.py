@@ -30,8 +30,8 @@ from sea_hil.runtime.session import open_recorder, record_sim
 from sea_hil.sim import simulate
 
 
-def add_parsers(sub: Any) -> None:
-    """Add ``sim`` and ``demo`` to the ``sea-hil`` subcommands."""
+def add_sim_parser(sub: Any) -> None:
+    """Add ``sim`` to the ``sea-hil`` subcommands."""
     sp = sub.add_parser("sim", help="closed loop offline (controller + model, no CAN)",
                         description="Simulate the controller against the SEA model, no CAN. "
                         "Deterministic: the same inputs give the same output, bit for bit.")
@@ -45,6 +45,9 @@ def add_parsers(sub: Any) -> None:
     add_out_arg(sp, default_on=False)
     sp.set_defaults(func=cmd_sim)
 
+
+def add_demo_parser(sub: Any) -> None:
+    """Add ``demo`` to the ``sea-hil`` subcommands."""
     dp = sub.add_parser("demo", help="the paper's comparison over the CAN stack, in one process",
                         description="RRC against L1-RRC (and L1-RRC-GC) at 0.75, 1.5 and 2.25 kg, "
                         "each run over the full CAN stack (controller, CiA 402 drive and CiA 406 "
