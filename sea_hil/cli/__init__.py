@@ -2,7 +2,7 @@
 
 One module per command family: ``sim`` (sim, demo), ``hil`` (run, emulate), ``status``
 (status, estop), ``report`` (report, replay), ``config``; shared arguments in ``common``,
-output formats in ``format``.
+output formats in ``output``.
 
 Exit codes: 0 ok, 1 the run ended in a safety fault, 2 bad usage or configuration,
 3 bus or device error.

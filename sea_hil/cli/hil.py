@@ -23,7 +23,7 @@ from sea_hil.cli.common import (
     report_dropped,
     resolve_config,
 )
-from sea_hil.cli.format import fmt_us, metrics_table, to_json
+from sea_hil.cli.output import fmt_us, metrics_table, to_json
 from sea_hil.runtime.bus import open_bus
 from sea_hil.runtime.clock import try_realtime
 from sea_hil.runtime.controller import ControllerNode, RunOptions

@@ -12,7 +12,7 @@ from pathlib import Path
 from typing import Any
 
 from sea_hil.cli.common import EXIT_OK
-from sea_hil.cli.format import metrics_table, to_json
+from sea_hil.cli.output import metrics_table, to_json
 from sea_hil.metrics import METRIC_LABELS, fmt_value
 from sea_hil.report.log import RunLog, load_run
 from sea_hil.report.plots import plot_runs

@@ -21,7 +21,7 @@ from sea_hil.cli.common import (
     report_dropped,
     resolve_config,
 )
-from sea_hil.cli.format import compare_table, metrics_table, to_json
+from sea_hil.cli.output import compare_table, metrics_table, to_json
 from sea_hil.compare import any_fault, compare_can, compare_sim
 from sea_hil.cycle import collision_events
 from sea_hil.report.demo import write_demo_report

@@ -13,7 +13,7 @@ from sea_hil.cli.common import (
     bus_spec,
     resolve_config,
 )
-from sea_hil.cli.format import to_json
+from sea_hil.cli.output import to_json
 from sea_hil.runtime.bus import BusSpec, open_bus
 from sea_hil.runtime.probe import estop, status
 

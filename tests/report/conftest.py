@@ -12,7 +12,7 @@ from typing import Any
 import pytest
 
 from sea_hil.cli import main
-from sea_hil.cli.format import to_json
+from sea_hil.cli.output import to_json
 from sea_hil.config import Config, load_config, override
 from sea_hil.runtime.controller import RunResult
 from sea_hil.runtime.emulator import EmulatorNode

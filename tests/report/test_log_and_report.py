@@ -13,7 +13,7 @@ import pytest
 from jsonschema import Draft202012Validator
 from mcap.reader import make_reader
 
-from sea_hil.cli.format import to_json
+from sea_hil.cli.output import to_json
 from sea_hil.record.schemas import STATE_FIELDS
 from sea_hil.report.log import load_run
 from sea_hil.report.report import report_of
