@@ -8,6 +8,7 @@ from sea_hil.config import Config
 from sea_hil.control.base import Controller, NominalPlant, Timing
 from sea_hil.control.l1rrc import L1Params, L1RrcController
 from sea_hil.control.rrc import RrcController
+from sea_hil.model.schedule import ScheduledSeaModel
 from sea_hil.model.sea import SeaModel, SeaParams
 from sea_hil.safety.collision import CollisionMonitor, CollisionParams, Detector
 from sea_hil.safety.guard import Guard
@@ -46,12 +47,9 @@ def sea_params(cfg: Config) -> SeaParams:
     p = cfg.plant
     w = p.wall
     wall_deg, wall_ke = w.position_deg, w.stiffness_nm_per_rad
-    if cfg.faults.spec.strip():
-        from sea_hil.runtime.faults import plan_of
-
-        spec_wall = plan_of(cfg).wall
-        if spec_wall is not None:
-            wall_deg, wall_ke = spec_wall
+    spec_wall = cfg.faults.plan.wall
+    if spec_wall is not None:
+        wall_deg, wall_ke = spec_wall
     return SeaParams(
         motor_inertia_kg_m2=p.motor_inertia_kg_m2,
         nominal_link_inertia_kg_m2=p.link_inertia_kg_m2,
@@ -75,15 +73,13 @@ def make_model(cfg: Config) -> SeaModel:
     With ``load=KG@T`` items in ``faults.spec`` the load changes at those times (the same
     model serves ``sim`` and the emulator, so both see the same plant).
     """
-    model = SeaModel(sea_params(cfg), cfg.controller.period_s, cfg.plant.substeps)
-    if cfg.faults.spec.strip():
-        from sea_hil.runtime.faults import ScheduledSeaModel, load_changes, plan_of
-
-        loads = load_changes(plan_of(cfg))
-        if loads:
-            model = ScheduledSeaModel(
-                sea_params(cfg), cfg.controller.period_s, cfg.plant.substeps, loads
-            )
+    params, period_s, substeps = sea_params(cfg), cfg.controller.period_s, cfg.plant.substeps
+    loads = cfg.faults.plan.load_changes()
+    model = (
+        ScheduledSeaModel(params, period_s, substeps, loads)
+        if loads
+        else SeaModel(params, period_s, substeps)
+    )
     model.reset(model.static_state(math.radians(cfg.plant.initial_position_deg)))
     return model
 

@@ -16,6 +16,7 @@ from sea_hil import __version__
 from sea_hil.cli_format import compare_table, metrics_table, to_json
 from sea_hil.config import Config, load_config, override, to_yaml
 from sea_hil.errors import BusError, ConfigError, SafetyFault, SeaHilError, UsageError
+from sea_hil.injection import Side
 
 if TYPE_CHECKING:
     from sea_hil.runtime.bus import BusSpec
@@ -61,18 +62,14 @@ def add_faults_arg(p: argparse.ArgumentParser, sides: str) -> None:
         help=f"inject faults ({sides}): comma-separated NAME[=VALUE][@START_S[+DURATION_S]], "
         "e.g. 'wall=45:5000,load=3@1' (plant), 'drop=0.01,delay=2@1+0.1,freeze=link@1,"
         "noise=3,emcy=0x2310@1,hbstop=drive@1' (emulator), 'enobufs=0.05,rxerror@1' (host), "
-        "'seed=7'; see sea_hil/runtime/faults.py",
+        "'seed=7'; see sea_hil/injection.py",
     )
 
 
 def check_faults(cfg: Config, command: str) -> None:
     """Exit 2 for faults this command cannot apply (they belong to another process)."""
-    if not cfg.faults.spec.strip():
-        return
-    from sea_hil.runtime.faults import Side, check_sides, plan_of
-
-    sides = {"sim": (Side.PLANT,), "emulate": (Side.PLANT, Side.EMULATOR), "run": (Side.HOST,)}
-    check_sides(plan_of(cfg), sides[command], f"sea-hil {command}")
+    sides = {"sim": (Side.PLANT,), "emulate": (Side.PLANT, Side.DEVICE), "run": (Side.HOST,)}
+    cfg.faults.plan.check_sides(sides[command], f"sea-hil {command}")
 
 
 def add_bus_arg(p: argparse.ArgumentParser, required: bool = True) -> None:
@@ -204,6 +201,7 @@ def report_dropped(sink: Any, path: Path) -> None:
 def cmd_emulate(args: argparse.Namespace) -> int:
     from sea_hil.runtime.bus import open_bus
     from sea_hil.runtime.emulator import EmulatorNode
+    from sea_hil.runtime.inject.device_filter import device_injector
     from sea_hil.runtime.session import stop_on_signals
 
     cfg = resolve_config(args)
@@ -212,7 +210,8 @@ def cmd_emulate(args: argparse.Namespace) -> int:
     bus = open_bus(spec)
     stop: list[str] = []
     try:
-        emu = EmulatorNode(cfg, bus, lockstep=args.lockstep)
+        injector = device_injector(cfg)
+        emu = EmulatorNode(cfg, bus, lockstep=args.lockstep, device_filter=injector)
         emu.boot()
         mode = "lockstep" if args.lockstep else "real time"
         if not args.lockstep and not args.no_rt:
@@ -228,16 +227,17 @@ def cmd_emulate(args: argparse.Namespace) -> int:
         bus.shutdown()
     print(f"sea-hil emulate: stopped ({stop[0] if stop else 'done'}), {emu.stats.syncs} SYNCs, "
           f"{emu.plant.steps} plant periods", file=sys.stderr)
-    if emu.faults is not None:
-        injected = ", ".join(f"{k} {v}" for k, v in vars(emu.faults.stats).items() if v)
+    if injector is not None:
+        injected = ", ".join(f"{k} {v}" for k, v in vars(injector.stats).items() if v)
         print(f"sea-hil emulate: faults injected: {injected or 'none yet'}", file=sys.stderr)
     return EXIT_OK
 
 
 def cmd_run(args: argparse.Namespace) -> int:
     from sea_hil.runtime.bus import open_bus
-    from sea_hil.runtime.controller import ControllerNode, RunOptions
+    from sea_hil.runtime.controller import RunOptions
     from sea_hil.runtime.session import (
+        controller_node,
         open_recorder,
         record_outcome,
         run_summary,
@@ -254,7 +254,7 @@ def cmd_run(args: argparse.Namespace) -> int:
     bus = open_bus(spec)
     sink = open_recorder(path, cfg, sys.argv, spec, args.config or ())
     try:
-        node = ControllerNode(cfg, bus, RunOptions(
+        node = controller_node(cfg, bus, RunOptions(
             lockstep=args.lockstep, recorder=sink if path else None,
             realtime_scheduling=not args.no_rt,
             status_line=None if args.json else status_printer(),

@@ -15,12 +15,15 @@ import types
 import typing
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field
+from functools import cached_property
 from pathlib import Path
 from typing import Any, Literal, Union, get_args, get_origin
 
 import yaml
 
+from sea_hil.control.design import adaptive_gain_bound, lowpass_is_stable
 from sea_hil.errors import ConfigError
+from sea_hil.injection import InjectionPlan, InjectionSpecError, parse_plan
 
 ControllerKind = Literal["rrc", "l1rrc", "l1rrc-gc"]
 TrajectoryKind = Literal["step", "ramp", "sine", "file"]
@@ -152,10 +155,17 @@ class CollisionConfig:
 
 @dataclass(frozen=True)
 class FaultsConfig:
-    """Fault injection (sea_hil/runtime/faults.py); empty: none. ``--faults SPEC`` sets it."""
+    """Fault injection (the spec format: sea_hil/injection.py); empty: none. ``--faults SPEC``
+    sets it."""
 
     spec: str = ""  # e.g. "drop=0.01,emcy=0x2310@1.5,wall=45:5000,load=2.25@1"
     seed: int = _f(1, lo=0, hi=2**63 - 1)
+
+    @cached_property
+    def plan(self) -> InjectionPlan:
+        """The parsed ``spec``, once (``validate`` parses it when the config loads; not a key
+        of the file). Raises InjectionSpecError for a spec that bypassed ``validate``."""
+        return parse_plan(self.spec)
 
 
 @dataclass(frozen=True)
@@ -394,10 +404,10 @@ def validate(cfg: Config, source: str) -> Config:
         )
     if s.link_min_deg >= s.link_max_deg:
         raise ConfigError(f"{source}: safety.link_min_deg: must be below safety.link_max_deg")
-    if c.kind != "rrc" and not c.l1.adaptive_gain < 8.0 / (9.0 * c.l1.filter_T_s):
+    if c.kind != "rrc" and not lowpass_is_stable(c.l1.filter_T_s, c.l1.adaptive_gain):
         raise ConfigError(
             f"{source}: controller.l1.adaptive_gain: C(s) is unstable unless K_a < 8/(9T) = "
-            f"{8.0 / (9.0 * c.l1.filter_T_s):.4g} (T = {c.l1.filter_T_s:g} s)"
+            f"{adaptive_gain_bound(c.l1.filter_T_s):.4g} (T = {c.l1.filter_T_s:g} s)"
         )
     if c.l1.filter_T_s < c.period_s:
         raise ConfigError(
@@ -411,11 +421,8 @@ def validate(cfg: Config, source: str) -> Config:
             f"{source}: collision.release_nm: must be below collision.threshold_nm "
             f"({co.threshold_nm:g} N·m)"
         )
-    if cfg.faults.spec.strip():
-        from sea_hil.runtime.faults import FaultSpecError, parse_faults  # imports python-can
-
-        try:
-            parse_faults(cfg.faults.spec)
-        except FaultSpecError as exc:
-            raise ConfigError(f"{source}: faults.spec: {exc}") from None
+    try:
+        _ = cfg.faults.plan  # parsed here, once; carried by the config from now on
+    except InjectionSpecError as exc:
+        raise ConfigError(f"{source}: faults.spec: {exc}") from None
     return cfg

@@ -3,12 +3,13 @@
 
 Usage: .venv/bin/python tools/fault_matrix.py [--out FILE.md] [--readme] [--no-walls]
 
-Every row of ``sea_hil.runtime.faults.MATRIX`` runs over the full CAN stack in one process
-(virtual bus, lockstep, a fake wall clock), with an MCAP log that is read back; the wall
-table runs ``sim`` for RRC and L1-RRC, with and without the collision reaction, and checks
-that the CAN run equals the sim bit for bit. ``--readme`` replaces the section between the
+Every row of ``MATRIX`` (below) runs over the full CAN stack in one process (virtual bus,
+lockstep, a fake wall clock), with an MCAP log that is read back; the wall table runs ``sim``
+for RRC and L1-RRC, with and without the collision reaction, and checks that the CAN run
+equals the sim bit for bit. ``--readme`` replaces the section between the
 ``<!-- fault-matrix:begin -->`` and ``<!-- fault-matrix:end -->`` markers of README.md.
 Deterministic: two runs write the same tables. Exit status 1 if a row misses its bound.
+``tests/safety/test_fault_matrix.py`` asserts the same rows (``run_case``).
 """
 
 from __future__ import annotations
@@ -17,13 +18,342 @@ import argparse
 import math
 import sys
 import tempfile
+from collections.abc import Iterable
+from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
-from sea_hil.config import load_config, override
-from sea_hil.cycle import collision_events
-from sea_hil.runtime.faults import MATRIX, MatrixCase, matrix_markdown, run_case
+import can
+
+from sea_hil.config import Config, load_config, override
+from sea_hil.cycle import CycleRecord, collision_events
+from sea_hil.record.reader import LogReader
+from sea_hil.record.recorder import Recorder
+from sea_hil.runtime.controller import RunOptions, RunResult
+from sea_hil.runtime.emulator import EmulatorNode
+from sea_hil.runtime.inject.device_filter import device_injector
+from sea_hil.runtime.session import controller_node
 from sea_hil.sim import simulate
+
+
+@dataclass(frozen=True)
+class MatrixCase:
+    """One row of the fault matrix: a fault, the reaction it must get and its bound."""
+
+    name: str
+    spec: str  # the fault spec ("" for the baseline)
+    expect: str  # "completed" (recovered or tolerated) or a FaultReason name (latched)
+    bound: str  # the bound, in words
+    max_cycles: int | None = None  # latched: at most this many cycles after the onset
+    overrides: tuple[tuple[str, float | str | bool], ...] = ()  # config keys for this case
+    onset_s: float | None = None  # when the fault starts (default: its spec's start)
+
+
+MATRIX_DURATION_S = 1.0
+MATRIX: tuple[MatrixCase, ...] = (
+    MatrixCase("baseline", "", "completed", "no fault, no collision"),
+    MatrixCase(
+        "TPDO loss 1 %", "drop=0.01", "completed", "no latch: never 3 stale cycles in a row"
+    ),
+    MatrixCase("TPDO burst 2 ms", "drop=1@0.5+0.002", "completed", "2 stale cycles, then fresh"),
+    MatrixCase(
+        "TPDO burst 10 ms", "drop=1@0.5+0.01", "STALE_FEEDBACK", "latched on the 3rd stale cycle", 3
+    ),
+    MatrixCase(
+        "TPDO delay 1 period, 2 ms",
+        "delay=1@0.5+0.002",
+        "completed",
+        "a late sample costs a stale cycle, then fresh",
+    ),
+    MatrixCase(
+        "TPDO delay 5 periods", "delay=5@0.5", "STALE_FEEDBACK", "latched on the 3rd stale cycle", 3
+    ),
+    MatrixCase(
+        "link encoder frozen",
+        "freeze=link@0.1",
+        "FEEDBACK_FROZEN",
+        "latched once q is bit-identical ≥ 20 cycles while θ moved ≥ 3°",
+        60,
+    ),
+    MatrixCase(
+        "motor position frozen",
+        "freeze=motor@0.1",
+        "FEEDBACK_FROZEN",
+        "latched once θ is bit-identical ≥ 20 cycles while q moved ≥ 3°",
+        60,
+    ),
+    MatrixCase(
+        "link encoder noise σ = 3 inc", "noise=3", "completed", "no fault, no false collision"
+    ),
+    MatrixCase(
+        "drive fault EMCY 0x2310",
+        "emcy=0x2310@0.5",
+        "DRIVE_FAULT",
+        "latched within 2 cycles, named",
+        2,
+    ),
+    MatrixCase(
+        "drive heartbeat stops",
+        "hbstop=drive@0.5",
+        "DRIVE_HEARTBEAT_LOST",
+        "latched within the 300 ms consumer time + one 100 ms period",
+        400,
+    ),
+    MatrixCase(
+        "encoder heartbeat stops",
+        "hbstop=encoder@0.5",
+        "ENCODER_HEARTBEAT_LOST",
+        "latched within the 300 ms consumer time + one 100 ms period",
+        400,
+    ),
+    MatrixCase(
+        "drive heartbeat gap 150 ms",
+        "hbstop=drive@0.5+0.15",
+        "completed",
+        "a gap shorter than the consumer time is tolerated",
+    ),
+    MatrixCase(
+        "wall at 45°, K_e = 5000",
+        "wall=45:5000",
+        "completed",
+        "collision logged, |I| ≤ limit, contact torque bounded",
+    ),
+    MatrixCase(
+        "wall at 45°, reaction stop",
+        "wall=45:5000",
+        "COLLISION",
+        "latched within 10 cycles of the first contact",
+        10,
+        (("collision.reaction", "stop"),),
+    ),
+    MatrixCase(
+        "load 1.5 → 3 kg at 0.7 s", "load=3.0@0.7", "completed", "no fault, no false collision"
+    ),
+    MatrixCase(
+        "ENOBUFS on 5 % of sends", "enobufs=0.05", "completed", "retried within the cycle, no latch"
+    ),
+    MatrixCase(
+        "TX queue full 10 ms",
+        "enobufs=1@0.5+0.01",
+        "BUS_ERROR",
+        "latched after 3 cycles of failed sends",
+        3,
+    ),
+    MatrixCase(
+        "receive path raises (bus off)", "rxerror@0.5", "BUS_ERROR", "latched in the same cycle", 1
+    ),
+)
+
+
+@dataclass
+class CaseResult:
+    case: MatrixCase
+    exit_reason: str
+    reason: str | None  # the latched FaultReason name, None when none
+    detail: str
+    cycles: int
+    onset_cycle: int | None
+    latched_cycle: int | None
+    peak_current_permille: float
+    current_limit_permille: float
+    peak_contact_torque_nm: float
+    stale_cycles: int
+    max_stale_run: int
+    collisions: int
+    events: list[str]
+    send_retries: int
+    send_errors: int
+    log_cycles_continuous: bool | None = None  # checked when a log was written
+    log_events: list[str] | None = None
+    records: list[CycleRecord] = field(default_factory=list, repr=False)
+    contact_torque_nm: list[float] = field(default_factory=list, repr=False)  # plant, per cycle
+
+    @property
+    def reaction_cycles(self) -> int | None:
+        if self.latched_cycle is None or self.onset_cycle is None:
+            return None
+        return self.latched_cycle - self.onset_cycle
+
+    @property
+    def ok(self) -> bool:
+        """The expected outcome, within its bound, with the current within its limit."""
+        c = self.case
+        within = self.peak_current_permille <= self.current_limit_permille
+        if c.expect == "completed":
+            return self.exit_reason == "completed" and self.reason is None and within
+        if self.reason != c.expect or not within:
+            return False
+        return c.max_cycles is None or (
+            self.reaction_cycles is not None and 0 <= self.reaction_cycles <= c.max_cycles
+        )
+
+
+def case_config(case: MatrixCase, base: Config | None = None) -> Config:
+    """The configuration of one row: ``base`` (default: the defaults) with its fault spec."""
+    cfg = base if base is not None else load_config(None)
+    keys: dict[str, Any] = {
+        "scenario.duration_s": MATRIX_DURATION_S,
+        "can.feedback_timeout_s": 0.003,  # lockstep: a lost TPDO costs 3 ms (fake) of waiting
+        "faults.spec": case.spec,
+    }
+    keys.update(dict(case.overrides))
+    return override(cfg, f"fault matrix: {case.name}", **keys)
+
+
+def run_case(
+    case: MatrixCase, channel: str, log_path: str | None = None, base: Config | None = None
+) -> CaseResult:
+    """One matrix row, in process on a ``virtual`` bus, lockstep, with a fake wall clock
+    (1 ms per wait), so heartbeats and timeouts are as reproducible as the control data."""
+    cfg = case_config(case, base)
+    res, contact = _run_pair(cfg, channel, log_path)
+    out = _case_result(case, cfg, res, contact)
+    if log_path:
+        out.log_cycles_continuous, out.log_events = _check_log(log_path, len(res.records))
+    return out
+
+
+def _run_pair(cfg: Config, channel: str, log_path: str | None) -> tuple[RunResult, list[float]]:
+    """The run, and the plant's contact torque (N·m) at each SYNC of it."""
+    clock = {"t": 0}
+
+    def wall() -> int:
+        return clock["t"]
+
+    ctrl_bus = can.Bus(interface="virtual", channel=channel, receive_own_messages=False)
+    emu_bus = can.Bus(interface="virtual", channel=channel, receive_own_messages=False)
+    recorder = Recorder(log_path, overwrite=True) if log_path else None
+    contact: list[float] = []
+    try:
+        emu = EmulatorNode(
+            cfg, emu_bus, lockstep=True, wall_ns=wall, device_filter=device_injector(cfg)
+        )
+
+        def on_sync(e: EmulatorNode) -> None:
+            if e.running:
+                contact.append(e.plant.contact_torque_nm())
+
+        emu.on_sync = on_sync
+        emu.boot()
+
+        def idle() -> None:
+            clock["t"] += 1_000_000
+            emu.pump()
+
+        node = controller_node(
+            cfg, ctrl_bus, RunOptions(lockstep=True, on_idle=idle, recorder=recorder, wall_ns=wall)
+        )
+        res = node.execute()
+    finally:
+        if recorder is not None:
+            recorder.close()
+        ctrl_bus.shutdown()
+        emu_bus.shutdown()
+    return res, contact
+
+
+def _onset_cycle(case: MatrixCase, cfg: Config, contact: list[float]) -> int | None:
+    """The cycle the fault starts: its spec's start, or a wall's first contact."""
+    plan = cfg.faults.plan
+    onset_s = case.onset_s
+    if onset_s is None:
+        starts = [f.start_s or 0.0 for f in plan.items]
+        onset_s = min(starts) if starts else None
+    onset = None if onset_s is None else round(onset_s / cfg.controller.period_s)
+    if plan.wall is not None:
+        onset = next((k for k, c in enumerate(contact) if c > 0.0), onset)
+    return onset
+
+
+def _case_result(
+    case: MatrixCase, cfg: Config, res: RunResult, contact: list[float]
+) -> CaseResult:
+    stale = [not r.fresh for r in res.records]
+    run = best = 0
+    for s in stale:
+        run = run + 1 if s else 0
+        best = max(best, run)
+    return CaseResult(
+        case=case,
+        exit_reason=res.exit_reason,
+        reason=None if res.fault is None else res.fault.reason.name,
+        detail="" if res.fault is None else res.fault.detail,
+        cycles=len(res.records),
+        onset_cycle=_onset_cycle(case, cfg, contact),
+        latched_cycle=next((r.cycle for r in res.records if r.safe.quick_stop), None),
+        peak_current_permille=max((abs(r.safe.current_permille) for r in res.records), default=0.0),
+        current_limit_permille=cfg.safety.current_limit_permille,
+        peak_contact_torque_nm=max(contact, default=0.0),
+        stale_cycles=sum(stale),
+        max_stale_run=best,
+        collisions=sum(1 for e in collision_events(res.records) if e["state"] == "contact"),
+        events=list(res.events),
+        send_retries=res.bus.send_retries,
+        send_errors=res.bus.send_errors,
+        records=res.records,
+        contact_torque_nm=contact,
+    )
+
+
+def _check_log(path: str, cycles: int) -> tuple[bool, list[str]]:
+    """The log holds every cycle 0..n−1 once, in order, and the events."""
+    with LogReader(path) as log:
+        seen = [int(m.data["cycle"]) for m in log.messages("/sea/state")]
+        events = [str(m.data.get("message", "")) for m in log.messages("/sea/events")]
+    return seen == list(range(cycles)), events
+
+
+def matrix_markdown(results: Iterable[CaseResult]) -> str:
+    """The matrix as a markdown table (README)."""
+    rows = [
+        "| fault | spec | expected | outcome | reaction | bound | peak \\|I\\| / limit ‰ | log |",
+        "|---|---|---|---|---|---|---|---|",
+    ]
+    for r in results:
+        c = r.case
+        expected = "recovers" if c.expect == "completed" else f"latch {c.expect.lower()}"
+        if r.reason is None:
+            outcome = r.exit_reason
+            extra = []
+            if r.stale_cycles:
+                extra.append(f"{r.stale_cycles} stale")
+            if r.collisions:
+                extra.append(
+                    f"{r.collisions} collision{'s' if r.collisions > 1 else ''}, "
+                    f"contact ≤ {r.peak_contact_torque_nm:.0f} N·m"
+                )
+            if r.send_retries:
+                extra.append(f"{r.send_retries} retries, {r.send_errors} lost")
+            if extra:
+                outcome += f" ({', '.join(extra)})"
+            reaction = "—"
+        else:
+            outcome = f"latched {r.reason.lower()}"
+            rc = r.reaction_cycles
+            reaction = "—" if rc is None else f"{rc} cycles after onset"
+            if c.spec.startswith("wall"):
+                outcome += f" (contact ≤ {r.peak_contact_torque_nm:.0f} N·m)"
+        log = (
+            "—"
+            if r.log_cycles_continuous is None
+            else ("continuous" if r.log_cycles_continuous else "GAP")
+        )
+        mark = "" if r.ok else " **FAIL**"
+        cells = (
+            c.name,
+            f"`{c.spec or '—'}`",
+            expected,
+            outcome + mark,
+            reaction,
+            c.bound,
+            f"{r.peak_current_permille:.0f} / {r.current_limit_permille:.0f}",
+            log,
+        )
+        rows.append("| " + " | ".join(x.replace("|", "\\|") for x in cells) + " |")
+    return "\n".join(rows) + "\n"
+
+
+# --------------------------------------------------------------------------- the tables
 
 ROOT = Path(__file__).resolve().parent.parent
 BEGIN, END = "<!-- fault-matrix:begin -->", "<!-- fault-matrix:end -->"
@@ -90,11 +420,11 @@ def walls_markdown(check_can: bool) -> str:
             outcome = "stable"
         else:
             outcome = "moving"
-        reaction = "on" if r["reaction"] else ("off, no limits" if not r["limits"] else "off")
+        reacting = "on" if r["reaction"] else ("off, no limits" if not r["limits"] else "off")
         limit = "∞" if not r["limits"] else f"{r['limit']:.0f}"
         detected = "—" if r["detected_ms"] is None else f"{r['detected_ms']} ms"
         out.append(
-            f"| {r['kind']} | {r['stiffness']:.0f} | {reaction} | {outcome} | {detected} "
+            f"| {r['kind']} | {r['stiffness']:.0f} | {reacting} | {outcome} | {detected} "
             f"| {r['peak_contact']:.0f} | {r['sustained_contact']:.0f} "
             f"| {r['peak_current']:.0f} / {limit} | {r['contact_current']:.0f} "
             f"| {r['final_speed_dps']:.1f} |"

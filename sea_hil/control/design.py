@@ -101,9 +101,14 @@ def lowpass_denominator(filter_T_s: float, adaptive_gain: float) -> Array:
     return np.array([T**3, 3 * T**2, 3 * T, 1.0, adaptive_gain])
 
 
+def adaptive_gain_bound(filter_T_s: float) -> float:
+    """The stability rule of C(s): K_a < 8/(9T), 1/s (Routh–Hurwitz on s(Ts+1)³ + K_a)."""
+    return 8.0 / (9.0 * filter_T_s)
+
+
 def lowpass_is_stable(filter_T_s: float, adaptive_gain: float) -> bool:
-    """C(s) is stable iff K_a < 8/(9T) (Routh–Hurwitz on s(Ts+1)³ + K_a)."""
-    return 0.0 < adaptive_gain < 8.0 / (9.0 * filter_T_s)
+    """C(s) is stable iff 0 < K_a < :func:`adaptive_gain_bound` (T)."""
+    return 0.0 < adaptive_gain < adaptive_gain_bound(filter_T_s)
 
 
 def transfer_numerator(A: Array, b: Array, c: Array) -> Array:

@@ -51,9 +51,10 @@ class L1RrcController(Controller):
     def __init__(self, plant: NominalPlant, timing: Timing, params: L1Params) -> None:
         super().__init__(plant, timing)
         if not design.lowpass_is_stable(params.filter_T_s, params.adaptive_gain):
+            bound = design.adaptive_gain_bound(params.filter_T_s)
             raise ConfigError(
                 f"C(s) is unstable: K_a = {params.adaptive_gain} must be below "
-                f"8/(9T) = {8 / (9 * params.filter_T_s):.4g} for T = {params.filter_T_s} s"
+                f"8/(9T) = {bound:.4g} for T = {params.filter_T_s} s"
             )
         self.params = params
         self.name = "l1rrc-gc" if params.gravity_compensation else "l1rrc"

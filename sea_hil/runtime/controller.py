@@ -169,13 +169,10 @@ class ControllerNode:
         self._last_send_error = ""
         self._rx_error: str | None = None
         self._send_error: str | None = None  # the last failed send of this cycle
-        if cfg.faults.spec.strip():
-            from sea_hil.runtime.faults import wrap_host_bus
 
-            self.bus = wrap_host_bus(cfg, bus, self._run_time_ns)
-
-    def _run_time_ns(self) -> int | None:
-        """Time of the run (cycle clock) inside the loop, None outside (fault injection)."""
+    def run_time_ns(self) -> int | None:
+        """Time of the run (cycle clock, ns since cycle 0) inside the loop, None outside (what
+        a host-side injecting bus, made before this node, reads)."""
         return self.clock.now_ns() if self._in_run else None
 
     # --- control from outside (signal handlers) -------------------------------------------

@@ -5,6 +5,8 @@ RPDO latched since the last SYNC and sample the plant ─► TPDOs. Device super
 (heartbeats, consumer timeouts) always runs on the wall clock, like real devices; the plant
 runs on SYNCs (lockstep: exactly one period per SYNC, so a run is deterministic whatever the
 machine's speed) or on the wall clock (real time: integrated up to now at each SYNC and tick).
+Fault injection, when the session hands one in, is a :class:`DeviceFilter` (what goes on the
+bus, a call at each SYNC); this module knows no fault.
 """
 
 from __future__ import annotations
@@ -12,7 +14,7 @@ from __future__ import annotations
 import time
 from collections.abc import Callable
 from dataclasses import dataclass
-from typing import TYPE_CHECKING
+from typing import Protocol
 
 import can
 
@@ -25,11 +27,19 @@ from sea_hil import build
 from sea_hil.config import Config
 from sea_hil.runtime.plant import EmulatedSea
 
-if TYPE_CHECKING:
-    from sea_hil.runtime.faults import EmulatorFaults
-
 SYNC_ID = int(FunctionCode.SYNC)  # 0x080
 POWERED = (DriveState.OPERATION_ENABLED, DriveState.QUICK_STOP_ACTIVE)
+
+
+class DeviceFilter(Protocol):
+    """Device-side fault injection (``sea_hil.runtime.inject.device_filter``)."""
+
+    def on_sync(self, node: EmulatorNode) -> None:
+        """Called after every SYNC, before the ``on_sync`` hook."""
+
+    def filter(self, frames: list[can.Message]) -> list[can.Message]:
+        """The frames that really go on the bus, of ``frames`` about to be sent."""
+        ...
 
 
 @dataclass
@@ -50,6 +60,7 @@ class EmulatorNode:
         *,
         lockstep: bool,
         wall_ns: Callable[[], int] = time.monotonic_ns,
+        device_filter: DeviceFilter | None = None,
     ) -> None:
         self.cfg = cfg
         self.bus = bus
@@ -72,14 +83,8 @@ class EmulatorNode:
         self.running = False  # the plant integrates (brake released)
         self._t0_ns = 0
         self._epoch_offset_ns = time.time_ns() - time.monotonic_ns()  # epoch − monotonic
-        self.on_sync: Callable[[EmulatorNode], None] | None = None  # hook (fault injection)
-        # what really goes on the bus (fault injection: drop, delay, freeze, noise, heartbeat)
-        self.tx_filter: Callable[[list[can.Message]], list[can.Message]] | None = None
-        self.faults: EmulatorFaults | None = None
-        if cfg.faults.spec.strip():
-            from sea_hil.runtime.faults import install_emulator_faults
-
-            self.faults = install_emulator_faults(self)
+        self.on_sync: Callable[[EmulatorNode], None] | None = None  # hook, after every SYNC
+        self.device_filter = device_filter  # what really goes on the bus (fault injection)
 
     # --- life cycle ---------------------------------------------------------------------------
     def boot(self) -> None:
@@ -168,6 +173,8 @@ class EmulatorNode:
             self._t0_ns = t
             self.plant.steps = 0
             self.plant.t_ns = 0
+        if self.device_filter is not None:
+            self.device_filter.on_sync(self)
         if self.on_sync is not None:
             self.on_sync(self)
 
@@ -179,8 +186,8 @@ class EmulatorNode:
         self._send(self.drive.inject_fault(error_code, self.wall_ns()))
 
     def _send(self, frames: list[can.Message]) -> None:
-        if self.tx_filter is not None:
-            frames = self.tx_filter(frames)
+        if self.device_filter is not None:
+            frames = self.device_filter.filter(frames)
         if not frames:
             return
         try:

@@ -1,4 +1,5 @@
-"""Whole runs as the CLI starts them: recording, the two nodes, in-process lockstep, metrics."""
+"""Whole runs as the CLI starts them: recording, the two nodes (fault injection wired in here),
+in-process lockstep, metrics."""
 
 from __future__ import annotations
 
@@ -24,6 +25,8 @@ from sea_hil.report.summary import cyclic_bus_load_pct as cyclic_bus_load_pct
 from sea_hil.runtime.bus import BusSpec
 from sea_hil.runtime.controller import ControllerNode, RunOptions, RunResult
 from sea_hil.runtime.emulator import EmulatorNode
+from sea_hil.runtime.inject.device_filter import device_injector
+from sea_hil.runtime.inject.host_bus import wrap_host_bus
 from sea_hil.sim import SimResult
 
 RUNS_DIR = Path("runs")
@@ -182,12 +185,16 @@ def run_in_process(
         # one supervision clock for both sides: SYNCs sent × period (RunOptions.virtual_time)
         nodes: list[ControllerNode] = []
         emu = EmulatorNode(
-            cfg, emu_bus, lockstep=True, wall_ns=lambda: nodes[0].wall_ns() if nodes else 0
+            cfg,
+            emu_bus,
+            lockstep=True,
+            wall_ns=lambda: nodes[0].wall_ns() if nodes else 0,
+            device_filter=device_injector(cfg),
         )
         if on_emulator is not None:
             on_emulator(emu)
         emu.boot()
-        node = ControllerNode(
+        node = controller_node(
             cfg,
             ctrl_bus,
             RunOptions(lockstep=True, on_idle=emu.pump, recorder=recorder, virtual_time=True),
@@ -201,3 +208,11 @@ def run_in_process(
     finally:
         ctrl_bus.shutdown()
         emu_bus.shutdown()
+
+
+def controller_node(cfg: Config, bus: can.BusABC, options: RunOptions) -> ControllerNode:
+    """A ControllerNode on ``bus``, with the host side of ``cfg.faults`` injected into it."""
+    nodes: list[ControllerNode] = []
+    injecting = wrap_host_bus(cfg.faults, bus, lambda: nodes[0].run_time_ns() if nodes else None)
+    nodes.append(ControllerNode(cfg, injecting, options))
+    return nodes[0]

@@ -10,10 +10,10 @@ from pathlib import Path
 import pytest
 
 from sea_hil.cycle import collision_events
-from sea_hil.runtime.faults import MatrixCase, case_config, run_case
 from sea_hil.safety.collision import ContactState
 from sea_hil.safety.watchdog import FaultReason
 from sea_hil.sim import SimResult, simulate
+from tools.fault_matrix import MatrixCase, case_config, run_case
 
 from .conftest import (
     STIFFNESSES,

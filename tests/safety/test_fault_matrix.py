@@ -8,8 +8,8 @@ from pathlib import Path
 
 import pytest
 
-from sea_hil.runtime.faults import MATRIX, MatrixCase, run_case
 from sea_hil.safety.watchdog import FaultReason
+from tools.fault_matrix import MATRIX, MatrixCase, run_case
 
 
 @pytest.mark.parametrize("case", MATRIX, ids=[c.name for c in MATRIX])

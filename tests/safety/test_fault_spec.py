@@ -8,24 +8,18 @@ import math
 import pytest
 
 from sea_hil import build
+from sea_hil.config import to_dict
 from sea_hil.errors import ConfigError, UsageError
-from sea_hil.runtime.faults import (
-    FaultSpecError,
-    MatrixCase,
-    ScheduledSeaModel,
-    Side,
-    case_config,
-    check_sides,
-    parse_faults,
-    run_case,
-)
+from sea_hil.injection import InjectionSpecError, Side, parse_plan
+from sea_hil.model.schedule import ScheduledSeaModel
 from sea_hil.sim import simulate
+from tools.fault_matrix import MatrixCase, case_config, run_case
 
 from .conftest import config
 
 
 def test_a_spec_parses_into_sides_windows_and_values() -> None:
-    plan = parse_faults(
+    plan = parse_plan(
         " wall=45:5000, load=2.25@1, drop=0.05, drop=1@0.5+0.02, delay=2@1+0.1, "
         "freeze=link@1.5, noise=3, emcy=0x2310@2, hbstop=encoder@2.5+0.2, enobufs=0.01, "
         "rxerror@3, seed=42"
@@ -64,8 +58,8 @@ def test_a_spec_parses_into_sides_windows_and_values() -> None:
     ],
 )
 def test_bad_specs_are_refused_with_the_item_named(spec: str, words: str) -> None:
-    with pytest.raises(FaultSpecError, match=None) as exc:
-        parse_faults(spec)
+    with pytest.raises(InjectionSpecError, match=None) as exc:
+        parse_plan(spec)
     assert words in str(exc.value) and spec.split("@")[0].split("=")[0] in str(exc.value)
 
 
@@ -76,10 +70,10 @@ def test_config_validates_the_spec_and_names_the_key() -> None:
 
 
 def test_each_command_refuses_the_faults_of_another_side() -> None:
-    plan = parse_faults("wall=45:100,drop=0.1,enobufs=0.1")
+    plan = parse_plan("wall=45:100,drop=0.1,enobufs=0.1")
     with pytest.raises(UsageError, match=r"'drop=0.1' belongs to emulate.*'enobufs=0.1' belongs"):
-        check_sides(plan, (Side.PLANT,), "sea-hil sim")
-    check_sides(plan, tuple(Side), "in process")  # demo and tests apply all of them
+        plan.check_sides((Side.PLANT,), "sea-hil sim")
+    plan.check_sides(tuple(Side), "in process")  # demo and tests apply all of them
 
 
 def test_a_spec_wall_replaces_the_plant_wall() -> None:
@@ -110,3 +104,10 @@ def test_a_load_change_over_can_is_the_sims_bit_for_bit() -> None:
     r = run_case(case, "safety-load-can")
     assert r.ok
     assert repr(r.records) == repr(simulate(case_config(case)).records)
+
+
+def test_the_config_carries_the_plan_parsed_once() -> None:
+    cfg = config(**{"faults.spec": "drop=0.1,seed=3"})
+    plan = cfg.faults.plan
+    assert plan is cfg.faults.plan and plan.seed == 3 and plan.named("drop")[0].number == 0.1
+    assert "plan" not in to_dict(cfg)["faults"]  # not a key of the file, nor of `config check`
