@@ -5,6 +5,7 @@
     SeaHilError
     ├── ConfigError(ValueError)        bad or missing configuration      (CLI exit 2)
     ├── UsageError(ValueError)         bad command-line input            (CLI exit 2)
+    │   └── InjectionSpecError         a malformed fault spec (sea_hil.injection)
     ├── BusError(OSError)              a CAN bus cannot be opened or used (CLI exit 3)
     │   └── DeviceError                a device answered wrongly or not at all
     │       └── FeedbackTimeout(TimeoutError)  no feedback within its deadline
