@@ -8,11 +8,13 @@ from sea_hil.config import Config
 from sea_hil.control.base import Controller, NominalPlant, Timing
 from sea_hil.control.l1rrc import L1Params, L1RrcController
 from sea_hil.control.rrc import RrcController
+from sea_hil.cycle import ControlCycle
 from sea_hil.model.sea import SeaModel, SeaParams
 from sea_hil.safety.collision import CollisionMonitor, CollisionParams, Detector
 from sea_hil.safety.guard import Guard
 from sea_hil.safety.limiter import CurrentLimiter
 from sea_hil.safety.watchdog import Watchdog, WatchdogLimits
+from sea_hil.trajectory import Reference, reference
 
 
 def nominal_plant(cfg: Config) -> NominalPlant:
@@ -155,4 +157,17 @@ def make_collision_monitor(cfg: Config, realtime: bool = False) -> CollisionMoni
             approach_speed_rad_s=math.radians(c.approach_speed_dps),
             max_retreat_rad=math.radians(c.max_retreat_deg),
         )
+    )
+
+
+def make_cycle(cfg: Config, realtime: bool = False, ref: Reference | None = None) -> ControlCycle:
+    """The control cycle of ``cfg`` (controller, guard, reference), as every run steps it:
+    ``sim``, ``run``, replay, the benchmarks and the tests. ``realtime`` judges stale
+    feedback by time (``make_guard``); ``ref`` replaces the scenario's reference (replay)."""
+    return ControlCycle(
+        make_controller(cfg),
+        make_guard(cfg, realtime=realtime),
+        reference(cfg.scenario) if ref is None else ref,
+        round(cfg.controller.period_s * 1e9),
+        cfg.plant.spring_stiffness_nm_per_rad,
     )

@@ -236,6 +236,7 @@ def cmd_emulate(args: argparse.Namespace) -> int:
 
 def cmd_run(args: argparse.Namespace) -> int:
     from sea_hil.runtime.bus import open_bus
+    from sea_hil.runtime.clock import clocks_for
     from sea_hil.runtime.controller import ControllerNode, RunOptions
     from sea_hil.runtime.session import (
         open_recorder,
@@ -254,8 +255,9 @@ def cmd_run(args: argparse.Namespace) -> int:
     bus = open_bus(spec)
     sink = open_recorder(path, cfg, sys.argv, spec, args.config or ())
     try:
-        node = ControllerNode(cfg, bus, RunOptions(
-            lockstep=args.lockstep, recorder=sink if path else None,
+        clocks = clocks_for(round(cfg.controller.period_s * 1e9), lockstep=args.lockstep)
+        node = ControllerNode(cfg, bus, clocks, RunOptions(
+            recorder=sink if path else None,
             realtime_scheduling=not args.no_rt,
             status_line=None if args.json else status_printer(),
         ))

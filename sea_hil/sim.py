@@ -19,11 +19,10 @@ import numpy as np
 
 from sea_hil import build
 from sea_hil.config import Config
-from sea_hil.cycle import ControlCycle, CycleRecord
+from sea_hil.cycle import CycleRecord
 from sea_hil.metrics import StepSpec, run_metrics
 from sea_hil.model.encoder import quantise
 from sea_hil.safety.guard import Health
-from sea_hil.trajectory import reference
 
 
 @dataclass
@@ -84,14 +83,7 @@ def simulate(cfg: Config, on_cycle: Callable[[CycleRecord], None] | None = None)
     """Run the scenario of ``cfg`` for its duration; returns every cycle's record."""
     model = build.make_model(cfg)
     period_s = cfg.controller.period_s
-    period_ns = round(period_s * 1e9)
-    cycle = ControlCycle(
-        build.make_controller(cfg),
-        build.make_guard(cfg),
-        reference(cfg.scenario),
-        period_ns,
-        cfg.plant.spring_stiffness_nm_per_rad,
-    )
+    cycle = build.make_cycle(cfg)
     n_link, n_motor = cfg.encoders.link_increments_per_rev, cfg.encoders.motor_increments_per_rev
     delay = cfg.controller.actuation_delay_cycles
     pending: deque[float] = deque([0.0] * delay)

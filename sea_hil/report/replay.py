@@ -28,7 +28,7 @@ from typing import Any
 
 from sea_hil import build
 from sea_hil.config import Config, override, to_dict
-from sea_hil.cycle import ControlCycle
+from sea_hil.cycle import parse_trip
 from sea_hil.errors import ConfigError, UsageError
 from sea_hil.report.log import REPLAY_FIELDS, STATE_TOPIC, RunLog
 from sea_hil.safety.guard import Health
@@ -120,7 +120,12 @@ def parse_overrides(pairs: list[str], cfg: Config) -> dict[str, Any]:
 
 
 def _same(logged: Any, replayed: Any) -> bool:
-    """Equal, numbers to the bit (a logged null is a non-finite number)."""
+    """Equal, numbers to the bit (a logged null is a non-finite number), trips by reason and
+    detail (older logs word them differently)."""
+    if isinstance(replayed, str) and isinstance(logged, str):
+        trips = parse_trip(logged), parse_trip(replayed)
+        if trips[0] is not None:
+            return trips[0] == trips[1]
     if isinstance(replayed, str) or replayed is None:
         return bool(logged == replayed)
     if logged is None:  # JSON null: a non-finite value was logged
@@ -134,11 +139,10 @@ def _external_fault(log: RunLog) -> tuple[int, FaultReason, str] | None:
         text = s.get("fault_reason")
         if text is None:
             continue
-        name, _, detail = str(text).partition(": ")
-        try:
-            reason = FaultReason[name.upper()]
-        except KeyError:
+        trip = parse_trip(str(text))
+        if trip is None:
             return None
+        reason, detail = trip
         return None if reason in WATCHDOG_REASONS else (int(s["cycle"]), reason, detail)
     return None
 
@@ -171,13 +175,7 @@ def replay(log: RunLog, overrides: Mapping[str, Any] | None = None) -> ReplayRes
     cfg = override(log.cfg, "--set", **over) if over else log.cfg
     notes: list[str] = []
     ref, logged_qd = _reference(log, cfg, notes)
-    cycle = ControlCycle(
-        build.make_controller(cfg),
-        build.make_guard(cfg, realtime=log.mode == "realtime"),
-        ref,
-        round(cfg.controller.period_s * 1e9),
-        cfg.plant.spring_stiffness_nm_per_rad,
-    )
+    cycle = build.make_cycle(cfg, realtime=log.mode == "realtime", ref=ref)
     external = _external_fault(log)
     if external is not None:
         notes.append(f"fault fed in from the log at cycle {external[0]}: "

@@ -21,7 +21,7 @@ from typing import Any
 import numpy as np
 
 from sea_hil.config import Config
-from sea_hil.cycle import CycleRecord
+from sea_hil.cycle import CycleRecord, parse_trip
 from sea_hil.errors import ConfigError
 from sea_hil.metrics import run_metrics
 from sea_hil.runtime.busstats import BusStats, frame_bits
@@ -64,9 +64,10 @@ def signals_of_records(records: Sequence[CycleRecord]) -> CycleSignals:
 
 
 def fault_of_reason(text: str, cycle: int, t_ns: int) -> dict[str, Any]:
-    """A logged ``fault_reason`` ("reason: detail", ``CycleRecord.fault_reason``) → the
-    fault as ``sim.faults_of`` reports it."""
-    reason, _, detail = text.partition(": ")
+    """A logged ``fault_reason`` (``cycle.trip_text``) → the fault as ``sim.faults_of``
+    reports it."""
+    trip = parse_trip(text)
+    reason, detail = (text, "") if trip is None else (trip[0].name.lower(), trip[1])
     return {"reason": reason, "detail": detail, "cycle": cycle, "t_s": t_ns * 1e-9}
 
 

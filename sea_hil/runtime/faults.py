@@ -733,21 +733,15 @@ def run_case(
     (1 ms per wait), so heartbeats and timeouts are as reproducible as the control data."""
     from sea_hil.cycle import collision_events
     from sea_hil.record.recorder import Recorder
-    from sea_hil.runtime.controller import ControllerNode, RunOptions
-    from sea_hil.runtime.emulator import EmulatorNode
+    from sea_hil.runtime.clock import SteppedClocks
+    from sea_hil.runtime.controller import RunOptions
+    from sea_hil.runtime.session import in_process_pair
 
     cfg = case_config(case, base)
-    clock = {"t": 0}
-
-    def wall() -> int:
-        return clock["t"]
-
-    ctrl_bus = can.Bus(interface="virtual", channel=channel, receive_own_messages=False)
-    emu_bus = can.Bus(interface="virtual", channel=channel, receive_own_messages=False)
     recorder = Recorder(log_path, overwrite=True) if log_path else None
     contact: list[float] = []
-    try:
-        emu = EmulatorNode(cfg, emu_bus, lockstep=True, wall_ns=wall)
+
+    def watch_contact(emu: EmulatorNode) -> None:
         previous = emu.on_sync
 
         def on_sync(e: EmulatorNode) -> None:
@@ -757,21 +751,18 @@ def run_case(
                 contact.append(e.plant.contact_torque_nm())
 
         emu.on_sync = on_sync
-        emu.boot()
 
-        def idle() -> None:
-            clock["t"] += 1_000_000
-            emu.pump()
-
-        node = ControllerNode(
-            cfg, ctrl_bus, RunOptions(lockstep=True, on_idle=idle, recorder=recorder, wall_ns=wall)
-        )
-        res = node.execute()
+    try:
+        clocks = SteppedClocks(round(cfg.controller.period_s * 1e9), step_ns=1_000_000)
+        pair = in_process_pair(cfg, channel, clocks=clocks, options=RunOptions(recorder=recorder),
+                               on_emulator=watch_contact)  # fmt: skip
+        try:
+            res = pair.node.execute()
+        finally:
+            pair.shutdown()
     finally:
         if recorder is not None:
             recorder.close()
-        ctrl_bus.shutdown()
-        emu_bus.shutdown()
     period = cfg.controller.period_s
     plan = plan_of(cfg)
     onset_s = case.onset_s

@@ -7,7 +7,7 @@ import signal
 import sys
 from collections.abc import Callable, Iterator, Sequence
 from contextlib import contextmanager, suppress
-from dataclasses import asdict
+from dataclasses import asdict, dataclass
 from pathlib import Path
 from typing import Any
 
@@ -15,13 +15,14 @@ import can
 
 from sea_hil import build
 from sea_hil.config import Config, to_yaml
-from sea_hil.cycle import CycleRecord, collision_events
+from sea_hil.cycle import CycleRecord
 from sea_hil.record import metadata as md
+from sea_hil.record.cyclelog import CycleLogger
 from sea_hil.record.recorder import NullRecorder, Recorder, RecordSink
-from sea_hil.record.schemas import LogEvent, LogLevel, add_sea_channels
 from sea_hil.report.summary import OUTCOME, Outcome, run_summary_of, signals_of_records
 from sea_hil.report.summary import cyclic_bus_load_pct as cyclic_bus_load_pct
 from sea_hil.runtime.bus import BusSpec
+from sea_hil.runtime.clock import Clocks, VirtualClocks
 from sea_hil.runtime.controller import ControllerNode, RunOptions, RunResult
 from sea_hil.runtime.emulator import EmulatorNode
 from sea_hil.sim import SimResult
@@ -122,18 +123,13 @@ def record_outcome(sink: RecordSink, res: RunResult) -> None:
 
 
 def record_sim(sink: RecordSink, result: SimResult) -> None:
-    """Log an offline run: one state message per cycle, the fault as an event, the outcome."""
-    ch = add_sea_channels(sink)
+    """Log an offline run as a CAN run logs its cycles (``CycleLogger``: states, collision
+    events, the trip), then the outcome."""
+    log = CycleLogger(sink)
     for r in result.records:
-        sink.put(ch.state, r.t_ns, r)
+        log.state(r)
+        log.cycle_events(r)
     m = result.metrics()
-    for c in collision_events(result.records):  # as ControllerNode logs them over CAN
-        t = round(c["t_s"] * 1e9)
-        level = LogLevel.WARNING if c["state"] == "contact" else LogLevel.INFO
-        sink.put(ch.events, t, LogEvent(t, int(level), str(c["event"])))
-    for f in m["faults"]:
-        t = round(f["t_s"] * 1e9)
-        sink.put(ch.events, t, LogEvent(t, int(LogLevel.ERROR), f"{f['reason']}: {f['detail']}"))
     outcome = Outcome(
         mode="sim",
         exit_reason="fault" if m["faults"] else "completed",
@@ -163,6 +159,60 @@ def status_printer(stream: Any = None) -> Callable[[CycleRecord], None] | None:
     return show
 
 
+@dataclass
+class InProcessPair:
+    """A controller and the plant emulator on one ``virtual`` channel, in one thread."""
+
+    node: ControllerNode
+    emu: EmulatorNode
+    clocks: Clocks
+    ctrl_bus: can.BusABC  # as opened (before ``wrap_bus``)
+    emu_bus: can.BusABC
+
+    def shutdown(self) -> None:
+        self.ctrl_bus.shutdown()
+        self.emu_bus.shutdown()
+
+
+def in_process_pair(
+    cfg: Config,
+    channel: str,
+    *,
+    clocks: Clocks | None = None,
+    options: RunOptions | None = None,
+    idle: Callable[[EmulatorNode], object] | None = None,
+    on_emulator: Callable[[EmulatorNode], None] | None = None,
+    wrap_bus: Callable[[can.BusABC], can.BusABC] | None = None,
+) -> InProcessPair:
+    """Controller and emulator in one process on a ``virtual`` bus, lockstep, one thread.
+
+    The controller calls ``idle(emulator)`` (default: ``emulator.pump``) whenever it waits,
+    so nothing races and the run is deterministic (bit-identical to ``sim``). ``clocks``
+    default to ``VirtualClocks`` (supervision time = SYNCs sent × period); the emulator's
+    wall clock is their supervision clock, so both sides share one time. ``on_emulator``
+    sees the emulator before it boots; ``wrap_bus`` wraps the controller's bus. The caller
+    shuts the pair down (``shutdown``).
+    """
+    period_ns = round(cfg.controller.period_s * 1e9)
+    clocks = clocks or VirtualClocks(period_ns)
+    ctrl_bus = can.Bus(interface="virtual", channel=channel, receive_own_messages=False)
+    emu_bus = can.Bus(interface="virtual", channel=channel, receive_own_messages=False)
+    try:
+        emu = EmulatorNode(cfg, emu_bus, lockstep=True, wall_ns=clocks.supervision_ns)
+        if clocks.on_idle is None:
+            clocks.on_idle = emu.pump if idle is None else (lambda: idle(emu))
+        if on_emulator is not None:
+            on_emulator(emu)
+        emu.boot()
+        bus = ctrl_bus if wrap_bus is None else wrap_bus(ctrl_bus)
+        node = ControllerNode(cfg, bus, clocks, options)
+    except BaseException:
+        ctrl_bus.shutdown()
+        emu_bus.shutdown()
+        raise
+    return InProcessPair(node, emu, clocks, ctrl_bus, emu_bus)
+
+
 def run_in_process(
     cfg: Config,
     channel: str,
@@ -170,34 +220,15 @@ def run_in_process(
     recorder: RecordSink | None = None,
     on_emulator: Callable[[EmulatorNode], None] | None = None,
 ) -> tuple[RunResult, EmulatorNode]:
-    """Controller and emulator in one process on a ``virtual`` bus, lockstep, one thread.
-
-    The controller pumps the emulator whenever it waits, so nothing races and the run is
-    deterministic (bit-identical to ``sim``). A ``recorder`` also gets the closing
-    ``sea_hil.outcome`` record; the caller closes it.
-    """
-    ctrl_bus = can.Bus(interface="virtual", channel=channel, receive_own_messages=False)
-    emu_bus = can.Bus(interface="virtual", channel=channel, receive_own_messages=False)
+    """``in_process_pair`` run once (``execute``; SIGINT/SIGTERM stop it). A ``recorder``
+    also gets the closing ``sea_hil.outcome`` record; the caller closes it."""
+    pair = in_process_pair(cfg, channel, options=RunOptions(recorder=recorder),
+                           on_emulator=on_emulator)  # fmt: skip
     try:
-        # one supervision clock for both sides: SYNCs sent × period (RunOptions.virtual_time)
-        nodes: list[ControllerNode] = []
-        emu = EmulatorNode(
-            cfg, emu_bus, lockstep=True, wall_ns=lambda: nodes[0].wall_ns() if nodes else 0
-        )
-        if on_emulator is not None:
-            on_emulator(emu)
-        emu.boot()
-        node = ControllerNode(
-            cfg,
-            ctrl_bus,
-            RunOptions(lockstep=True, on_idle=emu.pump, recorder=recorder, virtual_time=True),
-        )
-        nodes.append(node)
-        with stop_on_signals(node.request_stop):
-            res = node.execute()
+        with stop_on_signals(pair.node.request_stop):
+            res = pair.node.execute()
         if recorder is not None:
             record_outcome(recorder, res)
-        return res, emu
+        return res, pair.emu
     finally:
-        ctrl_bus.shutdown()
-        emu_bus.shutdown()
+        pair.shutdown()

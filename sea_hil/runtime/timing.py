@@ -25,11 +25,19 @@ class TimingStats:
     feedback_latency_us: list[float] = field(default_factory=list)
     missed_deadlines: int = 0
     skipped_cycles: int = 0  # cycles skipped after a stall (no SYNC sent for them)
+    late_us: list[float] = field(default_factory=list)  # work end − deadline (wake + SYNC→done)
 
     def add(
-        self, period_error_us: float, compute_us: float, latency_us: float | None, missed: bool
+        self,
+        period_error_us: float,
+        compute_us: float,
+        latency_us: float | None,
+        missed: bool,
+        late_us: float | None = None,
     ) -> None:
         self.period_error_us.append(period_error_us)
+        if late_us is not None:
+            self.late_us.append(late_us)
         self.compute_us.append(compute_us)
         if latency_us is not None:
             self.feedback_latency_us.append(latency_us)
