@@ -166,6 +166,7 @@ class InProcessPair:
     node: ControllerNode
     emu: EmulatorNode
     clocks: Clocks
+    channel: str  # the virtual channel (a third bus on it sees every frame)
     ctrl_bus: can.BusABC  # as opened (before ``wrap_bus``)
     emu_bus: can.BusABC
 
@@ -210,7 +211,7 @@ def in_process_pair(
         ctrl_bus.shutdown()
         emu_bus.shutdown()
         raise
-    return InProcessPair(node, emu, clocks, ctrl_bus, emu_bus)
+    return InProcessPair(node, emu, clocks, channel, ctrl_bus, emu_bus)
 
 
 def run_in_process(

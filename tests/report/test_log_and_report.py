@@ -18,6 +18,7 @@ from sea_hil.record.schemas import STATE_FIELDS
 from sea_hil.report.log import load_run
 from sea_hil.report.report import report_of
 from sea_hil.report.summary import OUTCOME, Outcome
+from sea_hil.runtime.clock import RealTimeClocks
 from sea_hil.runtime.controller import ControllerNode, RunOptions
 from sea_hil.runtime.emulator import EmulatorNode
 from sea_hil.runtime.session import open_recorder, record_outcome, run_summary
@@ -127,7 +128,7 @@ def test_drive_fault_run_report_and_replay(
     def arm(emu: EmulatorNode) -> None:
         def inject(e: EmulatorNode) -> None:
             if e.stats.syncs == 300:
-                e._send(e.drive.inject_fault(int(ErrorCode.CONTINUOUS_OVER_CURRENT)))
+                e.inject_fault(int(ErrorCode.CONTINUOUS_OVER_CURRENT))
 
         emu.on_sync = inject
 
@@ -155,8 +156,8 @@ def test_realtime_run_report_equals_its_json(tmp_path: Path) -> None:
     thread.start()
     sink = open_recorder(path, cfg, ["sea-hil", "run"], None)
     try:
-        node = ControllerNode(cfg, ctrl, RunOptions(lockstep=False, recorder=sink,
-                                                    realtime_scheduling=False))
+        node = ControllerNode(cfg, ctrl, RealTimeClocks(round(cfg.controller.period_s * 1e9)),
+                              RunOptions(recorder=sink, realtime_scheduling=False))
         res = node.execute()
         record_outcome(sink, res)
     finally:

@@ -4,15 +4,12 @@ from __future__ import annotations
 
 import itertools
 from collections.abc import Callable, Iterator
-from dataclasses import dataclass
 from typing import Any
 
-import can
 import pytest
 
 from sea_hil.config import Config, load_config, override
-from sea_hil.runtime.controller import ControllerNode, RunOptions
-from sea_hil.runtime.emulator import EmulatorNode
+from sea_hil.runtime.session import InProcessPair, in_process_pair
 
 _names = itertools.count()
 
@@ -21,42 +18,16 @@ def config(**keys: Any) -> Config:
     return override(load_config(None), "test", **keys)
 
 
-@dataclass
-class Pair:
-    node: ControllerNode
-    emu: EmulatorNode
-    ctrl_bus: can.BusABC
-    emu_bus: can.BusABC
-
-
 @pytest.fixture
-def make_pair() -> Iterator[Callable[..., Pair]]:
-    buses: list[can.BusABC] = []
+def make_pair() -> Iterator[Callable[..., InProcessPair]]:
+    """``session.in_process_pair`` on a fresh channel, shut down after the test."""
+    pairs: list[InProcessPair] = []
 
-    def make(
-        cfg: Config,
-        on_idle: Callable[[EmulatorNode], object] | None = None,
-        wall_ns: Callable[[], int] | None = None,
-        **options: Any,
-    ) -> Pair:
-        channel = f"rt-test-{next(_names)}"
-        ctrl = can.Bus(interface="virtual", channel=channel, receive_own_messages=False)
-        emu_bus = can.Bus(interface="virtual", channel=channel, receive_own_messages=False)
-        buses.extend((ctrl, emu_bus))
-        nodes: list[ControllerNode] = []
-        virtual = wall_ns is None  # default: the shared SYNC-count clock of in-process runs
-        emu = EmulatorNode(
-            cfg, emu_bus, lockstep=True,
-            wall_ns=wall_ns or (lambda: nodes[0].wall_ns() if nodes else 0),
-        )
-        emu.boot()
-        idle = (lambda: on_idle(emu)) if on_idle else emu.pump
-        node = ControllerNode(
-            cfg, ctrl, RunOptions(lockstep=True, on_idle=idle, virtual_time=virtual, **options)
-        )
-        nodes.append(node)
-        return Pair(node, emu, ctrl, emu_bus)
+    def make(cfg: Config, **kwargs: Any) -> InProcessPair:
+        pair = in_process_pair(cfg, f"rt-test-{next(_names)}", **kwargs)
+        pairs.append(pair)
+        return pair
 
     yield make
-    for b in buses:
-        b.shutdown()
+    for p in pairs:
+        p.shutdown()

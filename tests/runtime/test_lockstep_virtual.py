@@ -2,20 +2,21 @@
 
 from __future__ import annotations
 
-import math
 from collections.abc import Callable
 
+import can
 import pytest
 
 from drivers.cia301.error_codes import ErrorCode
 from drivers.cia301.nmt import NmtState
 from drivers.cia402 import DriveState
-from sea_hil.runtime.controller import RunOptions
+from sea_hil.runtime.clock import SteppedClocks
 from sea_hil.runtime.emulator import EmulatorNode
+from sea_hil.runtime.session import InProcessPair
 from sea_hil.safety.watchdog import FaultReason
 from sea_hil.sim import simulate
 
-from .conftest import Pair, config
+from .conftest import config
 
 
 def assert_current_within_limit(records: list, limit: float) -> None:  # type: ignore[type-arg]
@@ -26,7 +27,7 @@ def assert_current_within_limit(records: list, limit: float) -> None:  # type: i
 @pytest.mark.parametrize("kind", ["rrc", "l1rrc", "l1rrc-gc"])
 @pytest.mark.parametrize("load_kg", [0.75, 1.5, 2.25])
 def test_can_run_reproduces_sim_bit_for_bit(
-    make_pair: Callable[..., Pair], kind: str, load_kg: float
+    make_pair: Callable[..., InProcessPair], kind: str, load_kg: float
 ) -> None:
     cfg = config(**{"controller.kind": kind, "plant.load_kg": load_kg, "scenario.duration_s": 1.0})
     pair = make_pair(cfg)
@@ -45,7 +46,7 @@ def test_can_run_reproduces_sim_bit_for_bit(
 
 
 def test_emulator_lost_latches_stale_feedback_within_three_cycles(
-    make_pair: Callable[..., Pair],
+    make_pair: Callable[..., InProcessPair],
 ) -> None:
     cfg = config(**{"can.feedback_timeout_s": 0.02, "scenario.duration_s": 1.0})
 
@@ -53,7 +54,7 @@ def test_emulator_lost_latches_stale_feedback_within_three_cycles(
         if emu.stats.syncs < 300:
             emu.pump()
 
-    pair = make_pair(cfg, on_idle=pump_until_dead)
+    pair = make_pair(cfg, idle=pump_until_dead)
     res = pair.node.execute()
     assert res.exit_reason == "fault"
     assert res.fault is not None and res.fault.reason is FaultReason.STALE_FEEDBACK
@@ -65,12 +66,14 @@ def test_emulator_lost_latches_stale_feedback_within_three_cycles(
     assert_current_within_limit(res.records, cfg.safety.current_limit_permille)
 
 
-def test_injected_drive_fault_latches_with_its_name(make_pair: Callable[..., Pair]) -> None:
+def test_injected_drive_fault_latches_with_its_name(
+    make_pair: Callable[..., InProcessPair],
+) -> None:
     cfg = config(**{"scenario.duration_s": 1.0})
 
     def inject(emu: EmulatorNode) -> None:
         if emu.stats.syncs == 400:
-            emu._send(emu.drive.inject_fault(int(ErrorCode.CONTINUOUS_OVER_CURRENT)))
+            emu.inject_fault(int(ErrorCode.CONTINUOUS_OVER_CURRENT))
 
     pair = make_pair(cfg)
     pair.emu.on_sync = inject
@@ -81,7 +84,7 @@ def test_injected_drive_fault_latches_with_its_name(make_pair: Callable[..., Pai
     assert_current_within_limit(res.records, cfg.safety.current_limit_permille)
 
 
-def test_operator_stop_brings_the_drive_down(make_pair: Callable[..., Pair]) -> None:
+def test_operator_stop_brings_the_drive_down(make_pair: Callable[..., InProcessPair]) -> None:
     cfg = config(**{"scenario.duration_s": 2.0})
     pair = make_pair(cfg)
     node = pair.node
@@ -98,36 +101,33 @@ def test_operator_stop_brings_the_drive_down(make_pair: Callable[..., Pair]) -> 
     assert pair.emu.drive.nmt_state is NmtState.STOPPED
 
 
-def test_controller_heartbeat_loss_quick_stops_the_drive(make_pair: Callable[..., Pair]) -> None:
+def test_controller_heartbeat_loss_quick_stops_the_drive(
+    make_pair: Callable[..., InProcessPair],
+) -> None:
     """After the controller dies, the drive sends EMCY 0x8130 and quick-stops in time."""
-    clock = {"t": 0}
     cfg = config(**{"scenario.duration_s": 0.3})
-    pair = make_pair(cfg, wall_ns=lambda: clock["t"])
-    sent: list = []  # type: ignore[type-arg]
-
-    def pump(emu: EmulatorNode) -> None:
-        clock["t"] += 1_000_000  # 1 ms of emulator wall time per controller wait
-        emu.pump()
-
-    pair.node.opt = RunOptions(
-        lockstep=True, on_idle=lambda: pump(pair.emu), wall_ns=lambda: clock["t"]
-    )
-    pair.node._t0_wall = 0
+    # 1 ms of supervision time (both sides) per controller wait
+    clocks = SteppedClocks(round(cfg.controller.period_s * 1e9), step_ns=1_000_000)
+    pair = make_pair(cfg, clocks=clocks)
     pair.node.bring_up()
     pair.node.run()  # no bring-down: the controller "dies" with the drive enabled
-    assert pair.emu.drive.state is DriveState.OPERATION_ENABLED
     emu = pair.emu
-    orig_send = emu._send
-    emu._send = lambda frames: (sent.extend(frames), orig_send(frames))  # type: ignore[method-assign]
-    timeout_ms = cfg.can.heartbeat_timeout_ms
-    t_dead = clock["t"]
-    while emu.drive.state is DriveState.OPERATION_ENABLED and clock["t"] - t_dead < 2e9:
-        clock["t"] += 1_000_000
-        emu.tick()
-    lost_after_ms = (clock["t"] - t_dead) / 1e6
+    assert emu.drive.state is DriveState.OPERATION_ENABLED
+    spy = can.Bus(interface="virtual", channel=pair.channel, receive_own_messages=False)
+    try:
+        timeout_ms = cfg.can.heartbeat_timeout_ms
+        t_dead = clocks.supervision_ns()
+        while emu.drive.state is DriveState.OPERATION_ENABLED and (
+            clocks.supervision_ns() - t_dead < 2e9
+        ):
+            clocks.advance(1_000_000)
+            emu.tick()
+        lost_after_ms = (clocks.supervision_ns() - t_dead) / 1e6
+        sent = list(iter(lambda: spy.recv(timeout=0), None))
+    finally:
+        spy.shutdown()
     assert emu.drive.state is DriveState.QUICK_STOP_ACTIVE
     assert lost_after_ms <= timeout_ms + 1
     emcy = [m for m in sent if m.arbitration_id == 0x80 + cfg.can.drive_node]
     assert emcy and int.from_bytes(emcy[0].data[0:2], "little") == 0x8130
     assert emu.plant.command_permille == 0.0
-    assert not math.isnan(lost_after_ms)

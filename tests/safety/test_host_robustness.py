@@ -11,8 +11,10 @@ import pytest
 
 from drivers.cia402 import DriveState
 from sea_hil.errors import BusError
-from sea_hil.runtime.controller import ControllerNode, RunOptions
+from sea_hil.runtime.clock import LockstepClocks
+from sea_hil.runtime.controller import ControllerNode
 from sea_hil.runtime.emulator import EmulatorNode
+from sea_hil.runtime.session import InProcessPair, in_process_pair
 from sea_hil.safety.watchdog import FaultReason
 from sea_hil.sim import simulate
 
@@ -54,22 +56,24 @@ class FlakyBus(can.BusABC):
 
 @pytest.fixture
 def pair() -> Iterator[Callable[..., tuple[ControllerNode, EmulatorNode, FlakyBus]]]:
-    buses: list[can.BusABC] = []
+    pairs: list[InProcessPair] = []
 
     def make(cfg, **flaky):  # type: ignore[no-untyped-def]
-        channel = f"safety-host-{len(buses)}"
-        ctrl = can.Bus(interface="virtual", channel=channel, receive_own_messages=False)
-        emu_bus = can.Bus(interface="virtual", channel=channel, receive_own_messages=False)
-        buses.extend((ctrl, emu_bus))
-        emu = EmulatorNode(cfg, emu_bus, lockstep=True)
-        emu.boot()
-        flaky_bus = FlakyBus(ctrl, **flaky)
-        node = ControllerNode(cfg, flaky_bus, RunOptions(lockstep=True, on_idle=emu.pump))
-        return node, emu, flaky_bus
+        wrapped: list[FlakyBus] = []
+
+        def wrap(bus: can.BusABC) -> can.BusABC:
+            wrapped.append(FlakyBus(bus, **flaky))
+            return wrapped[0]
+
+        # the emulator's wall clock is the machine's, as in a two-process lockstep run
+        clocks = LockstepClocks(round(cfg.controller.period_s * 1e9))
+        p = in_process_pair(cfg, f"safety-host-{len(pairs)}", clocks=clocks, wrap_bus=wrap)
+        pairs.append(p)
+        return p.node, p.emu, wrapped[0]
 
     yield make
-    for b in buses:
-        b.shutdown()
+    for p in pairs:
+        p.shutdown()
 
 
 def test_a_send_that_fails_once_is_retried_and_the_run_is_unchanged(pair) -> None:  # type: ignore[no-untyped-def]
@@ -80,7 +84,7 @@ def test_a_send_that_fails_once_is_retried_and_the_run_is_unchanged(pair) -> Non
     state: dict[str, ControllerNode] = {}
 
     def first_fails(msg: can.Message) -> BaseException | None:
-        if not state["node"]._in_run:
+        if state["node"].run_time_ns() is None:  # outside the loop
             return None
         calls["n"] += 1  # odd calls are first attempts (the retry is the next call)
         if calls["n"] % 2:
@@ -109,8 +113,8 @@ def test_any_exception_in_the_receive_path_latches_bus_error(pair, exc: Exceptio
 
     def recv_fails() -> BaseException | None:
         node = state["node"]
-        in_loop = node is not None and node._in_run  # type: ignore[attr-defined]
-        if in_loop and node.clock.now_ns() >= 300_000_000:  # type: ignore[attr-defined]
+        t = None if node is None else node.run_time_ns()  # type: ignore[attr-defined]
+        if t is not None and t >= 300_000_000:
             return exc
         return None
 
@@ -134,7 +138,8 @@ def test_an_exception_while_handling_a_received_frame_latches_too(pair) -> None:
 
     def explode(msg: can.Message, t_ns: int) -> None:
         calls["n"] += 1
-        if node._in_run and node.clock.now_ns() >= 200_000_000:
+        t = node.run_time_ns()
+        if t is not None and t >= 200_000_000:
             raise KeyError("handler bug")
         real(msg, t_ns)
 
