@@ -92,6 +92,9 @@ class ControllerNode:
         self.opt = options = options or RunOptions()
         c = cfg.can
         self.period_ns = clocks.period_ns
+        if self.period_ns != round(cfg.controller.period_s * 1e9):
+            raise ValueError(f"clocks at {self.period_ns} ns, controller.period_s at "
+                             f"{cfg.controller.period_s} s")  # fmt: skip
         hb_timeout = c.heartbeat_timeout_ms * MS
         self.drive = DriveHost(
             c.drive_node,
