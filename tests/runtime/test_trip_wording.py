@@ -1,0 +1,58 @@
+"""One wording for a trip in every log: the run's events, /sea/events and ``fault_reason``."""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+
+import pytest
+
+from drivers.cia301.error_codes import ErrorCode
+from sea_hil.cycle import parse_trip, trip_text
+from sea_hil.record.cyclelog import CycleLogger
+from sea_hil.runtime.emulator import EmulatorNode
+from sea_hil.runtime.session import InProcessPair
+from sea_hil.safety.watchdog import FaultReason
+from sea_hil.sim import simulate
+
+from .conftest import config
+
+
+@pytest.mark.parametrize("reason", list(FaultReason))
+def test_a_trip_reads_back_as_written(reason: FaultReason) -> None:
+    text = trip_text(reason, "detail: with a colon")
+    assert text.startswith(f"safety fault: {reason.value}: ")
+    assert parse_trip(text) == (reason, "detail: with a colon")
+
+
+def test_older_logs_wording_still_parses() -> None:
+    assert parse_trip("deflection_limit: 12.5° > 10°") == (
+        FaultReason.DEFLECTION_LIMIT, "12.5° > 10°"
+    )
+    assert parse_trip("wall contact") is None
+
+
+def test_the_run_event_and_the_cycle_record_say_the_same(
+    make_pair: Callable[..., InProcessPair],
+) -> None:
+    def inject(emu: EmulatorNode) -> None:
+        if emu.stats.syncs == 100:
+            emu.inject_fault(int(ErrorCode.CONTINUOUS_OVER_CURRENT))
+
+    pair = make_pair(config(**{"scenario.duration_s": 0.3}))
+    pair.emu.on_sync = inject
+    res = pair.node.execute()
+    tripped = next(r for r in res.records if r.fault_reason is not None)
+    assert tripped.fault_reason in res.events
+    assert res.fault is not None
+    assert tripped.fault_reason == trip_text(res.fault.reason, res.fault.detail)
+
+
+def test_the_offline_recorder_words_it_the_same() -> None:
+    """``record_sim`` logs through the same CycleLogger: the sim's trip event is its record's
+    ``fault_reason``, once."""
+    result = simulate(config(**{"safety.max_deflection_deg": 4.0, "scenario.duration_s": 0.8}))
+    log = CycleLogger(None)
+    for r in result.records:
+        log.cycle_events(r)
+    tripped = next(r for r in result.records if r.fault_reason is not None)
+    assert [e for e in log.events if e.startswith("safety fault")] == [tripped.fault_reason]
