@@ -1,8 +1,13 @@
-"""Clocks for the cycle loop: real time with absolute deadlines, or lockstep.
+"""Clocks for the cycle loop: real time with absolute deadlines, or lockstep; and ``Clocks``,
+every time source of one controller run in one object.
 
 Real time: cycle k is due at t0 + k·T (absolute, so errors never accumulate); the loop sleeps
 until shortly before the deadline and spins the rest, which keeps the wake-up error near the
 machine's floor. Lockstep: time is k·T, nothing waits, and a run is bit-for-bit repeatable.
+
+``Clocks`` implementations: ``LockstepClocks`` (against another process, supervision on the
+wall clock), ``SteppedClocks`` (supervision moves a fixed step per wait: the fault matrix),
+``VirtualClocks`` (in process: supervision = SYNCs × period), ``RealTimeClocks``.
 """
 
 from __future__ import annotations
