@@ -23,16 +23,14 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
-import can
-
 from sea_hil.config import Config, load_config, override
 from sea_hil.cycle import CycleRecord, collision_events
 from sea_hil.record.reader import LogReader
 from sea_hil.record.recorder import Recorder
+from sea_hil.runtime.clock import SteppedClocks
 from sea_hil.runtime.controller import RunOptions, RunResult
 from sea_hil.runtime.emulator import EmulatorNode
-from sea_hil.runtime.inject.device_filter import device_injector
-from sea_hil.runtime.session import controller_node
+from sea_hil.runtime.session import in_process_pair
 from sea_hil.sim import simulate
 
 
@@ -215,40 +213,27 @@ def run_case(
 
 def _run_pair(cfg: Config, channel: str, log_path: str | None) -> tuple[RunResult, list[float]]:
     """The run, and the plant's contact torque (N·m) at each SYNC of it."""
-    clock = {"t": 0}
-
-    def wall() -> int:
-        return clock["t"]
-
-    ctrl_bus = can.Bus(interface="virtual", channel=channel, receive_own_messages=False)
-    emu_bus = can.Bus(interface="virtual", channel=channel, receive_own_messages=False)
     recorder = Recorder(log_path, overwrite=True) if log_path else None
     contact: list[float] = []
-    try:
-        emu = EmulatorNode(
-            cfg, emu_bus, lockstep=True, wall_ns=wall, device_filter=device_injector(cfg)
-        )
 
+    def watch_contact(emu: EmulatorNode) -> None:
         def on_sync(e: EmulatorNode) -> None:
             if e.running:
                 contact.append(e.plant.contact_torque_nm())
 
         emu.on_sync = on_sync
-        emu.boot()
 
-        def idle() -> None:
-            clock["t"] += 1_000_000
-            emu.pump()
-
-        node = controller_node(
-            cfg, ctrl_bus, RunOptions(lockstep=True, on_idle=idle, recorder=recorder, wall_ns=wall)
-        )
-        res = node.execute()
+    try:
+        clocks = SteppedClocks(round(cfg.controller.period_s * 1e9), step_ns=1_000_000)
+        pair = in_process_pair(cfg, channel, clocks=clocks, options=RunOptions(recorder=recorder),
+                               on_emulator=watch_contact)  # fmt: skip
+        try:
+            res = pair.node.execute()
+        finally:
+            pair.shutdown()
     finally:
         if recorder is not None:
             recorder.close()
-        ctrl_bus.shutdown()
-        emu_bus.shutdown()
     return res, contact
 
 

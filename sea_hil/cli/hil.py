@@ -25,7 +25,7 @@ from sea_hil.cli.common import (
 )
 from sea_hil.cli.output import fmt_us, metrics_table, to_json
 from sea_hil.runtime.bus import open_bus
-from sea_hil.runtime.clock import try_realtime
+from sea_hil.runtime.clock import clocks_for, try_realtime
 from sea_hil.runtime.controller import RunOptions
 from sea_hil.runtime.emulator import EmulatorNode
 from sea_hil.runtime.inject.device_filter import device_injector
@@ -120,8 +120,9 @@ def cmd_run(args: argparse.Namespace) -> int:
     bus = open_bus(spec)
     sink = open_recorder(path, cfg, sys.argv, spec, args.config or ())
     try:
-        node = controller_node(cfg, bus, RunOptions(
-            lockstep=args.lockstep, recorder=sink if path else None,
+        clocks = clocks_for(round(cfg.controller.period_s * 1e9), lockstep=args.lockstep)
+        node = controller_node(cfg, bus, clocks, RunOptions(
+            recorder=sink if path else None,
             realtime_scheduling=not args.no_rt,
             status_line=None if args.json else status_printer(),
         ))
