@@ -24,14 +24,14 @@ from sea_hil.config import Config, parse_config
 from sea_hil.errors import ConfigError, UsageError
 from sea_hil.record import LogReader, RecordError, Recovery
 from sea_hil.record import metadata as md
-from sea_hil.report.summary import (
+from sea_hil.summary.run import (
     OUTCOME,
     CycleSignals,
     Outcome,
     fault_of_reason,
     timing_of,
 )
-from sea_hil.runtime.timing import TimingStats
+from sea_hil.summary.timing import TimingStats
 
 STATE_TOPIC, TIMING_TOPIC, EVENTS_TOPIC = "/sea/state", "/sea/timing", "/sea/events"
 #: ``/sea/state`` fields that ``replay`` needs (older logs lack the last four).

@@ -14,7 +14,7 @@ from typing import Any
 
 from sea_hil.metrics import METRIC_LABELS
 from sea_hil.report.log import RunLog
-from sea_hil.report.summary import run_summary_of
+from sea_hil.summary.run import run_summary_of
 
 
 def report_of(log: RunLog) -> dict[str, Any]:

@@ -39,13 +39,13 @@ from sea_hil.errors import BusError, FeedbackTimeout
 from sea_hil.record.cyclelog import CycleLogger, TimingRecord
 from sea_hil.record.recorder import RecordSink
 from sea_hil.record.schemas import LogLevel
-from sea_hil.runtime.busstats import BusStats
 from sea_hil.runtime.clock import Clocks, RealtimeSetup, try_realtime
 from sea_hil.runtime.health import HealthCheck
 from sea_hil.runtime.link import Link, LinkSample
-from sea_hil.runtime.timing import TimingStats
 from sea_hil.safety.guard import Health
 from sea_hil.safety.watchdog import Trip
+from sea_hil.summary.bus import BusStats
+from sea_hil.summary.timing import TimingStats
 
 MS = 1_000_000
 ENABLE_TIMEOUT_NS = 2_000 * MS  # bring-up: OPERATION ENABLED within 2 s

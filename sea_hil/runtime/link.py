@@ -22,8 +22,8 @@ from drivers.cia301.sync import make_sync
 from drivers.cia402 import DriveHost
 from drivers.cia406 import EncoderHost
 from sea_hil.errors import BusError
-from sea_hil.runtime.busstats import BusStats
 from sea_hil.runtime.clock import Clocks
+from sea_hil.summary.bus import BusStats
 
 SEND_RETRIES = 3
 SEND_RETRY_BUDGET_NS = 200_000  # real time: retries of one frame end this long after the first

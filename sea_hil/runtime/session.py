@@ -20,8 +20,6 @@ from sea_hil.cycle import CycleRecord
 from sea_hil.record import metadata as md
 from sea_hil.record.cyclelog import CycleLogger
 from sea_hil.record.recorder import NullRecorder, Recorder, RecordSink
-from sea_hil.report.summary import OUTCOME, Outcome, run_summary_of, signals_of_records
-from sea_hil.report.summary import cyclic_bus_load_pct as cyclic_bus_load_pct
 from sea_hil.runtime.bus import BusSpec
 from sea_hil.runtime.clock import Clocks, VirtualClocks
 from sea_hil.runtime.controller import ControllerNode, RunOptions, RunResult
@@ -29,6 +27,8 @@ from sea_hil.runtime.emulator import EmulatorNode
 from sea_hil.runtime.inject.device_filter import device_injector
 from sea_hil.runtime.inject.host_bus import wrap_host_bus
 from sea_hil.sim import SimResult
+from sea_hil.summary.run import OUTCOME, Outcome, run_summary_of, signals_of_records
+from sea_hil.summary.run import cyclic_bus_load_pct as cyclic_bus_load_pct
 
 RUNS_DIR = Path("runs")
 

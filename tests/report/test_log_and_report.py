@@ -17,11 +17,11 @@ from sea_hil.cli.output import to_json
 from sea_hil.record.schemas import STATE_FIELDS
 from sea_hil.report.log import load_run
 from sea_hil.report.report import report_of
-from sea_hil.report.summary import OUTCOME, Outcome
 from sea_hil.runtime.clock import RealTimeClocks
 from sea_hil.runtime.controller import ControllerNode, RunOptions
 from sea_hil.runtime.emulator import EmulatorNode
 from sea_hil.runtime.session import open_recorder, record_outcome, run_summary
+from sea_hil.summary.run import OUTCOME, Outcome
 
 from .conftest import LoggedRun, cli, config
 

@@ -10,7 +10,7 @@ import sys
 from pathlib import Path
 from typing import Any
 
-from sea_hil.runtime.timing import percentile  # nearest rank, as `run --json`
+from sea_hil.summary.timing import percentile  # nearest rank, as `run --json`
 
 ROOT = Path(__file__).resolve().parents[2]
 ENTRY = ROOT / "tools" / "bench.py"  # the entry point; ``--child`` runs one child

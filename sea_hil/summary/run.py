@@ -24,9 +24,9 @@ from sea_hil.config import Config
 from sea_hil.cycle import CycleRecord, parse_trip
 from sea_hil.errors import ConfigError
 from sea_hil.metrics import run_metrics
-from sea_hil.runtime.busstats import BusStats, frame_bits
-from sea_hil.runtime.timing import TimingStats
 from sea_hil.sim import faults_of, step_spec
+from sea_hil.summary.bus import BusStats, frame_bits
+from sea_hil.summary.timing import TimingStats
 
 #: Name of the metadata record written at the end of a recording.
 OUTCOME = "sea_hil.outcome"
