@@ -11,9 +11,21 @@
     └── SafetyFault(RuntimeError)      a run ended in a latched safety fault (CLI exit 1)
 
 Inside the 1 kHz cycle a trip is data (a safety status), never an exception.
+
+The drivers have their own tree (:mod:`drivers.errors`); where the runtime calls them,
+:func:`driver_errors` re-raises a driver error as the error above that the CLI maps to its exit
+code, with the same message::
+
+    NodeTimeout → FeedbackTimeout    NodeError → DeviceError
+    BusIoError  → BusError           EdsError  → ConfigError
 """
 
 from __future__ import annotations
+
+from collections.abc import Iterator
+from contextlib import contextmanager
+
+from drivers.errors import BusIoError, CanOpenError, EdsError, NodeError, NodeTimeout
 
 
 class SeaHilError(Exception):
@@ -42,3 +54,29 @@ class FeedbackTimeout(DeviceError, TimeoutError):
 
 class SafetyFault(SeaHilError, RuntimeError):
     """A run ended because the safety layer latched a fault."""
+
+
+# most specific first: NodeTimeout is a NodeError
+_FROM_DRIVER: tuple[tuple[type[CanOpenError], type[SeaHilError]], ...] = (
+    (NodeTimeout, FeedbackTimeout),
+    (NodeError, DeviceError),
+    (BusIoError, BusError),
+    (EdsError, ConfigError),
+)
+
+
+def from_driver(exc: CanOpenError) -> SeaHilError:
+    """The sea-hil error for a driver error, with the same message."""
+    for driver_type, ours in _FROM_DRIVER:
+        if isinstance(exc, driver_type):
+            return ours(str(exc))
+    return SeaHilError(str(exc))
+
+
+@contextmanager
+def driver_errors() -> Iterator[None]:
+    """Re-raise a driver error in the block (or decorated function) as :func:`from_driver`."""
+    try:
+        yield
+    except CanOpenError as exc:
+        raise from_driver(exc) from exc

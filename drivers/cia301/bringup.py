@@ -16,7 +16,7 @@ from drivers.cia301.nmt import NmtCommand, make_nmt
 from drivers.cia301.object_store import Value
 from drivers.cia301.pdo_map import COB_ID_INVALID, PdoLayout
 from drivers.cia301.sdo_codec import AbortCode, SdoAborted
-from sea_hil.errors import DeviceError
+from drivers.errors import NodeError
 
 DEVICE_TYPE = 0x1000
 DEVICE_NAME = 0x1008
@@ -113,8 +113,8 @@ def heartbeat_steps(
 def run_steps(sdo: SdoAccess, steps: tuple[SdoStep, ...]) -> None:
     """Execute ``steps`` in order.
 
-    Raises ``SdoAborted`` (a ``DeviceError``) if the node refuses a step, ``DeviceError`` if a
-    read-back differs, ``FeedbackTimeout`` if it does not answer, ``BusError`` on bus failure.
+    Raises ``SdoAborted`` (a ``NodeError``) if the node refuses a step, ``NodeError`` if a
+    read-back differs, ``NodeTimeout`` if it does not answer, ``BusIoError`` on bus failure.
     """
     for step in steps:
         if isinstance(step, SdoWrite):
@@ -122,7 +122,7 @@ def run_steps(sdo: SdoAccess, steps: tuple[SdoStep, ...]) -> None:
             continue
         value = sdo.read(step.index, step.subindex)
         if value != step.expected:
-            raise DeviceError(
+            raise NodeError(
                 f"node {sdo.node_id}: 0x{step.index:04X}:{step.subindex:02X} reads {value!r}, "
                 f"expected {step.expected!r} ({step.note})"
             )
@@ -141,12 +141,12 @@ def _optional_int(sdo: SdoAccess, index: int, subindex: int) -> int | None:
 def read_identity(sdo: SdoAccess, profile: int) -> DeviceIdentity:
     """Read 0x1000/0x1008/0x1018 and check the device profile number.
 
-    Raises ``DeviceError`` if the node implements another profile, plus what ``run_steps``
+    Raises ``NodeError`` if the node implements another profile, plus what ``run_steps``
     raises. 0x1008 and 0x1018 sub 2..4 are optional.
     """
     device_type = sdo.read(DEVICE_TYPE, 0)
     if not isinstance(device_type, int) or device_type & 0xFFFF != profile:
-        raise DeviceError(f"node {sdo.node_id}: device type {device_type!r} is not CiA {profile}")
+        raise NodeError(f"node {sdo.node_id}: device type {device_type!r} is not CiA {profile}")
     try:
         name_value = sdo.read(DEVICE_NAME, 0)
         name = name_value if isinstance(name_value, str) else None
@@ -156,7 +156,7 @@ def read_identity(sdo: SdoAccess, profile: int) -> DeviceIdentity:
         name = None
     vendor = _optional_int(sdo, IDENTITY, 1)
     if vendor is None:
-        raise DeviceError(f"node {sdo.node_id}: no identity object 0x1018")
+        raise NodeError(f"node {sdo.node_id}: no identity object 0x1018")
     return DeviceIdentity(
         device_type,
         name,
@@ -168,5 +168,5 @@ def read_identity(sdo: SdoAccess, profile: int) -> DeviceIdentity:
 
 
 def send_nmt(bus: can.BusABC, command: NmtCommand, node_id: int) -> None:
-    """Send one NMT command (node 0 = all). Raises ``BusError`` if the bus refuses it."""
+    """Send one NMT command (node 0 = all). Raises ``BusIoError`` if the bus refuses it."""
     send_all(bus, (make_nmt(command, node_id),))

@@ -6,25 +6,25 @@ from collections.abc import Callable, Iterable
 
 import can
 
-from sea_hil.errors import BusError
+from drivers.errors import BusIoError
 
 
 def send_all(bus: can.BusABC, frames: Iterable[can.Message]) -> int:
-    """Send frames in order; returns how many. Raises ``BusError`` if the bus refuses one."""
+    """Send frames in order; returns how many. Raises ``BusIoError`` if the bus refuses one."""
     count = 0
     try:
         for frame in frames:
             bus.send(frame)
             count += 1
     except can.CanError as exc:
-        raise BusError(f"CAN send failed on {bus.channel_info}: {exc}") from exc
+        raise BusIoError(f"CAN send failed on {bus.channel_info}: {exc}") from exc
     return count
 
 
 def drain(bus: can.BusABC, handle: Callable[[can.Message], None], limit: int = 10_000) -> int:
     """Hand every frame already queued on ``bus`` to ``handle`` without waiting.
 
-    Returns the number of frames; stops after ``limit``. Raises ``BusError`` if receiving
+    Returns the number of frames; stops after ``limit``. Raises ``BusIoError`` if receiving
     fails.
     """
     count = 0
@@ -36,5 +36,5 @@ def drain(bus: can.BusABC, handle: Callable[[can.Message], None], limit: int = 1
             handle(msg)
             count += 1
     except can.CanError as exc:
-        raise BusError(f"CAN receive failed on {bus.channel_info}: {exc}") from exc
+        raise BusIoError(f"CAN receive failed on {bus.channel_info}: {exc}") from exc
     return count

@@ -24,7 +24,7 @@ from drivers.cia301.cob_id import FunctionCode, check_node_id, cob_id
 from drivers.cia301.object_store import Value
 from drivers.cia301.sdo_client import SdoDownload, SdoProtocolError, SdoUpload
 from drivers.cia301.sdo_codec import AbortCode, SdoAborted
-from sea_hil.errors import BusError, DeviceError, FeedbackTimeout
+from drivers.errors import BusIoError, NodeError, NodeTimeout
 
 
 class BusSdoClient:
@@ -56,30 +56,30 @@ class BusSdoClient:
     # --- typed access -------------------------------------------------------------------------
 
     def variable(self, index: int, subindex: int = 0) -> ODVariable:
-        """EDS description of an object; raises ``DeviceError`` if the EDS lacks it."""
+        """EDS description of an object; raises ``NodeError`` if the EDS lacks it."""
         var = self.od.get_variable(index, subindex)
         if var is None:
-            raise DeviceError(f"node {self.node_id}: 0x{index:04X}:{subindex:02X} not in EDS")
+            raise NodeError(f"node {self.node_id}: 0x{index:04X}:{subindex:02X} not in EDS")
         return var
 
     def read(self, index: int, subindex: int = 0) -> Value:
-        """Upload and decode an object. Raises ``SdoAborted``/``DeviceError``,
-        ``FeedbackTimeout`` (no answer) or ``BusError`` (send/receive failed)."""
+        """Upload and decode an object. Raises ``SdoAborted``/``NodeError``,
+        ``NodeTimeout`` (no answer) or ``BusIoError`` (send/receive failed)."""
         var = self.variable(index, subindex)
         data = self.upload(index, subindex)
         try:
             value = var.decode_raw(data)
         except ObjectDictionaryError as exc:
-            raise DeviceError(
+            raise NodeError(
                 f"node {self.node_id}: 0x{index:04X}:{subindex:02X} returned {data.hex()}"
             ) from exc
         return bytes(value) if isinstance(value, bytearray) else value
 
     def read_int(self, index: int, subindex: int = 0) -> int:
-        """Upload an integer object; raises as :meth:`read`, ``DeviceError`` if not an int."""
+        """Upload an integer object; raises as :meth:`read`, ``NodeError`` if not an int."""
         value = self.read(index, subindex)
         if not isinstance(value, int):
-            raise DeviceError(f"node {self.node_id}: 0x{index:04X}:{subindex:02X} is not int")
+            raise NodeError(f"node {self.node_id}: 0x{index:04X}:{subindex:02X} is not int")
         return value
 
     def write(self, index: int, subindex: int, value: Value) -> None:
@@ -90,7 +90,7 @@ class BusSdoClient:
     # --- raw transfers --------------------------------------------------------------------------
 
     def upload(self, index: int, subindex: int) -> bytes:
-        """Raw upload; raises ``SdoAborted``, ``DeviceError``, ``FeedbackTimeout``, ``BusError``."""
+        """Raw upload; raises ``SdoAborted``, ``NodeError``, ``NodeTimeout``, ``BusIoError``."""
         transfer = SdoUpload(index, subindex)
         self._run(transfer, transfer.request())
         return transfer.data
@@ -115,7 +115,7 @@ class BusSdoClient:
         try:
             self.bus.send(msg)
         except can.CanError as exc:
-            raise BusError(f"node {self.node_id}: SDO send failed: {exc}") from exc
+            raise BusIoError(f"node {self.node_id}: SDO send failed: {exc}") from exc
 
     def _wait_response(self, transfer: SdoUpload | SdoDownload) -> bytes:
         deadline = self.clock_ns() + self.timeout_ns
@@ -125,7 +125,7 @@ class BusSdoClient:
             try:
                 msg = self.bus.recv(timeout=self.poll_s)
             except can.CanError as exc:
-                raise BusError(f"node {self.node_id}: SDO receive failed: {exc}") from exc
+                raise BusIoError(f"node {self.node_id}: SDO receive failed: {exc}") from exc
             if msg is not None:
                 if msg.arbitration_id == self._rx and not (
                     msg.is_extended_id or msg.is_remote_frame or msg.is_error_frame
@@ -136,7 +136,7 @@ class BusSdoClient:
             if self.clock_ns() > deadline:
                 self._send(transfer.abort_request(AbortCode.TIMEOUT))
                 where = f"0x{transfer.index:04X}:{transfer.subindex:02X}"
-                raise FeedbackTimeout(f"node {self.node_id}: no SDO response for {where}")
+                raise NodeTimeout(f"node {self.node_id}: no SDO response for {where}")
 
 
 __all__ = ["BusSdoClient", "SdoAborted"]

@@ -15,7 +15,7 @@ from dataclasses import dataclass
 from canopen.objectdictionary import ObjectDictionary, ODVariable
 from canopen.objectdictionary.datatypes import SIGNED_TYPES, UNSIGNED_TYPES
 
-from sea_hil.errors import ConfigError
+from drivers.errors import EdsError
 
 RPDO_COMM_FIRST = 0x1400
 TPDO_COMM_FIRST = 0x1800
@@ -82,14 +82,14 @@ def _default_int(od: ObjectDictionary, index: int, subindex: int, source: str) -
     var = od.get_variable(index, subindex)
     value = None if var is None else (var.value if var.value is not None else var.default)
     if not isinstance(value, int):
-        raise ConfigError(f"{source}: 0x{index:04X}:{subindex:02X} needs an integer default")
+        raise EdsError(f"{source}: 0x{index:04X}:{subindex:02X} needs an integer default")
     return value
 
 
 def pdo_layout(od: ObjectDictionary, comm_index: int, source: str = "EDS") -> PdoLayout:
     """Layout of the PDO whose communication record is ``comm_index``.
 
-    Raises ``ConfigError`` (naming ``source``) if the EDS describes it inconsistently: a
+    Raises ``EdsError`` (naming ``source``) if the EDS describes it inconsistently: a
     missing record, a mapped object that is absent, not mappable, of another width, or not a
     8/16/32-bit integer.
     """
@@ -104,17 +104,17 @@ def pdo_layout(od: ObjectDictionary, comm_index: int, source: str = "EDS") -> Pd
         var = od.get_variable(index, subindex)
         where = f"{source}: 0x{map_index:04X}:{sub:02X} maps 0x{index:04X}:{subindex:02X}"
         if not isinstance(var, ODVariable) or not var.pdo_mappable:
-            raise ConfigError(f"{where}, which is absent or not PDO-mappable")
+            raise EdsError(f"{where}, which is absent or not PDO-mappable")
         signed = var.data_type in SIGNED_TYPES
         if not (signed or var.data_type in UNSIGNED_TYPES) or len(var) != bits:
-            raise ConfigError(f"{where} with {bits} bits; the object is {len(var)} bits")
+            raise EdsError(f"{where} with {bits} bits; the object is {len(var)} bits")
         if (bits, signed) not in _FORMAT:
-            raise ConfigError(f"{where}: only 8/16/32-bit integers are supported")
+            raise EdsError(f"{where}: only 8/16/32-bit integers are supported")
         objects.append(MappedObject(index, subindex, bits, signed))
     fmt = "<" + "".join(_FORMAT[(o.bits, o.signed)] for o in objects)
     codec = struct.Struct(fmt)
     if codec.size > 8:
-        raise ConfigError(f"{source}: PDO 0x{comm_index:04X} maps {codec.size} bytes (> 8)")
+        raise EdsError(f"{source}: PDO 0x{comm_index:04X} maps {codec.size} bytes (> 8)")
     return PdoLayout(comm_index, cob, transmission, tuple(objects), codec)
 
 

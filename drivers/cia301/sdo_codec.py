@@ -11,7 +11,7 @@ from __future__ import annotations
 import struct
 from enum import IntEnum
 
-from sea_hil.errors import DeviceError
+from drivers.errors import NodeError
 
 SDO_SIZE = 8
 _MUX = struct.Struct("<BHB")  # command, index, subindex
@@ -110,7 +110,7 @@ def abort_name(code: int) -> str:
     return ABORT_NAMES.get(code, f"unknown abort code 0x{code:08X}")
 
 
-class SdoAborted(DeviceError):
+class SdoAborted(NodeError):
     """An SDO transfer was aborted (by the peer, or by us on a protocol error).
 
     On a server this is how an object refuses an access; on a client it reports the abort.

@@ -31,7 +31,7 @@ from drivers.cia402.objects import (
     Obj,
 )
 from drivers.cia402.pdo import RPDO1, TPDO1, TPDO2
-from sea_hil.errors import DeviceError
+from drivers.errors import NodeError
 
 CONTROLLER_NODE_ID = 0x7F  # heartbeat producer the drive consumes
 
@@ -70,8 +70,8 @@ def drive_configuration(setup: DriveSetup) -> tuple[SdoStep, ...]:
 def configure_drive(sdo: SdoAccess, setup: DriveSetup = DriveSetup()) -> DeviceIdentity:
     """Configure the drive; returns what it says about itself.
 
-    Raises ``DeviceError`` (not a CiA 402 device, a refused step — ``SdoAborted`` — a wrong
-    read-back or resolution), ``FeedbackTimeout`` (no answer), ``BusError`` (bus failure).
+    Raises ``NodeError`` (not a CiA 402 device, a refused step — ``SdoAborted`` — a wrong
+    read-back or resolution), ``NodeTimeout`` (no answer), ``BusIoError`` (bus failure).
     """
     identity = read_identity(sdo, PROFILE)
     run_steps(sdo, drive_configuration(setup))
@@ -84,9 +84,9 @@ def configure_drive(sdo: SdoAccess, setup: DriveSetup = DriveSetup()) -> DeviceI
         return identity  # no 0x608F: the setup's resolution is taken as given
     if not isinstance(increments, int) or not isinstance(revolutions, int) or not revolutions:
         bad = f"{increments!r}/{revolutions!r}"
-        raise DeviceError(f"node {sdo.node_id}: bad encoder resolution {bad}")
+        raise NodeError(f"node {sdo.node_id}: bad encoder resolution {bad}")
     if increments != setup.increments_per_rev * revolutions:
-        raise DeviceError(
+        raise NodeError(
             f"node {sdo.node_id}: drive reports {increments} increments per {revolutions} rev, "
             f"host expects {setup.increments_per_rev} per rev"
         )

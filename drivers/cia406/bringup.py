@@ -44,8 +44,8 @@ def encoder_configuration(setup: EncoderSetup) -> tuple[SdoStep, ...]:
 def configure_encoder(sdo: SdoAccess, setup: EncoderSetup = EncoderSetup()) -> DeviceIdentity:
     """Configure the encoder; returns what it says about itself.
 
-    Raises ``DeviceError`` (not a CiA 406 device, a refused step — ``SdoAborted`` — or a wrong
-    read-back), ``FeedbackTimeout`` (no answer), ``BusError`` (bus failure).
+    Raises ``NodeError`` (not a CiA 406 device, a refused step — ``SdoAborted`` — or a wrong
+    read-back), ``NodeTimeout`` (no answer), ``BusIoError`` (bus failure).
     """
     identity = read_identity(sdo, PROFILE)
     run_steps(sdo, encoder_configuration(setup))

@@ -33,10 +33,11 @@ from drivers.cia402 import DriveHost, DriveSetup, DriveState, DriveTarget, confi
 from drivers.cia402 import load_od as drive_od
 from drivers.cia406 import EncoderHost, EncoderSetup, configure_encoder
 from drivers.cia406 import load_od as encoder_od
+from drivers.errors import CanOpenError
 from sea_hil import build
 from sea_hil.config import Config
 from sea_hil.cycle import ControlCycle, CycleRecord
-from sea_hil.errors import BusError, FeedbackTimeout
+from sea_hil.errors import BusError, FeedbackTimeout, driver_errors
 from sea_hil.record.recorder import RecordSink
 from sea_hil.record.schemas import (
     CanFrame,
@@ -323,6 +324,7 @@ class ControllerNode:
         )
 
     # --- bring-up -----------------------------------------------------------------------------
+    @driver_errors()
     def bring_up(self) -> None:
         """Configure both nodes over SDO, start them, and enable the drive with zero torque."""
         c, s = self.cfg.can, self.cfg.safety
@@ -593,7 +595,7 @@ class ControllerNode:
             for node in (self.cfg.can.drive_node, self.cfg.can.encoder_node):
                 send_nmt(self.bus, NmtCommand.STOP, node)
             self._idle()
-        except BusError:
+        except (BusError, CanOpenError):
             pass
 
     def execute(self) -> RunResult:

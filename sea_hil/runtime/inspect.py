@@ -21,8 +21,9 @@ from drivers.cia402 import Obj as DriveObj
 from drivers.cia402 import load_od as drive_od
 from drivers.cia406 import Obj as EncoderObj
 from drivers.cia406 import load_od as encoder_od
+from drivers.errors import CanOpenError
 from sea_hil.config import Config
-from sea_hil.errors import DeviceError, SeaHilError
+from sea_hil.errors import DeviceError, driver_errors
 
 HEARTBEAT_BASE, EMCY_BASE = 0x700, 0x080
 
@@ -57,10 +58,11 @@ def listen(bus: can.BusABC, seconds: float) -> tuple[dict[int, str], list[dict[s
 def _read(sdo: BusSdoClient, index: int, sub: int = 0) -> Any:
     try:
         return sdo.read(index, sub)
-    except SeaHilError:
+    except CanOpenError:
         return None
 
 
+@driver_errors()
 def status(cfg: Config, bus: can.BusABC, listen_s: float = 1.0) -> dict[str, Any]:
     """What is on the bus. Raises DeviceError when neither device is seen nor answers SDO."""
     nodes, emcys = listen(bus, listen_s)
@@ -105,6 +107,7 @@ def status(cfg: Config, bus: can.BusABC, listen_s: float = 1.0) -> dict[str, Any
     return out
 
 
+@driver_errors()
 def estop(cfg: Config, bus: can.BusABC) -> dict[str, Any]:
     """Quick stop the drive (SDO write of 0x6040) and NMT-stop every node at once.
 
@@ -119,7 +122,7 @@ def estop(cfg: Config, bus: can.BusABC) -> dict[str, Any]:
     try:
         drive.write(DriveObj.CONTROLWORD, 0, int(Controlword.QUICK_STOP))
         quick_stop = "acknowledged"
-    except SeaHilError as exc:
+    except CanOpenError as exc:
         quick_stop = f"not acknowledged: {exc}"
     finally:
         send_nmt(bus, NmtCommand.STOP, 0)

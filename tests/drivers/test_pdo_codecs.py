@@ -11,7 +11,7 @@ from drivers.cia402 import DriveCommand, DriveHost, DriveStatus, DriveVelocity, 
 from drivers.cia402.pdo import RPDO1, TPDO1, TPDO2
 from drivers.cia406 import EncoderSample
 from drivers.cia406.pdo import TPDO1 as ENCODER_TPDO1
-from sea_hil.errors import ConfigError
+from drivers.errors import EdsError
 
 
 def test_layouts_come_from_the_eds() -> None:
@@ -71,5 +71,5 @@ def test_inconsistent_eds_is_a_config_error(tmp_path) -> None:  # type: ignore[n
     broken.write_text(text)
     from canopen.objectdictionary import import_od
 
-    with pytest.raises(ConfigError, match="0x1600:02 maps 0x6071:00"):
+    with pytest.raises(EdsError, match="0x1600:02 maps 0x6071:00"):
         pdo_layout(import_od(str(broken), 1), 0x1400, "broken.eds")

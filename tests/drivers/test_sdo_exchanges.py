@@ -11,7 +11,7 @@ from drivers.cia301.sdo_client import SdoDownload, SdoProtocolError, SdoUpload
 from drivers.cia301.sdo_codec import AbortCode, SdoAborted
 from drivers.cia301.sdo_server import SdoServer
 from drivers.cia402 import DriveHost, DriveSetup, EmulatedDrive, configure_drive, load_od
-from sea_hil.errors import FeedbackTimeout
+from drivers.errors import NodeTimeout
 
 
 def h(text: str) -> bytes:
@@ -285,7 +285,7 @@ def test_bring_up_timeout_aborts_the_transfer(open_bus) -> None:  # type: ignore
     client = BusSdoClient(
         host_bus, 1, load_od(1), timeout_s=0.5, poll_s=0.0, on_idle=idle, clock_ns=lambda: now[0]
     )
-    with pytest.raises(FeedbackTimeout):
+    with pytest.raises(NodeTimeout):
         client.read(0x1000)
     sent = [bytes(m.data).hex(" ") for m in iter(lambda: sniffer.recv(timeout=0), None)]
     assert sent == ["40 00 10 00 00 00 00 00", "80 00 10 00 00 00 04 05"]
