@@ -18,7 +18,6 @@ optional reaction hooks.
 from __future__ import annotations
 
 from abc import ABC, abstractmethod
-from collections.abc import Callable
 
 import can
 from canopen.objectdictionary import ObjectDictionary
@@ -38,12 +37,12 @@ from drivers.cia301.nmt import (
 from drivers.cia301.object_store import ObjectStore, Value
 from drivers.cia301.pdo_config import PdoConfig
 from drivers.cia301.pdo_map import PdoLayout, pdo_layouts
+from drivers.cia301.routing import Handler, route
 from drivers.cia301.rx_stats import RxStats
 from drivers.cia301.sdo_codec import AbortCode, SdoAborted
 from drivers.cia301.sdo_server import SdoServer
 from drivers.cia301.sync import is_sync_payload
 
-_Handler = Callable[[bytes | bytearray], bool]
 MS = 1_000_000  # ns per ms
 ERROR_REGISTER = 0x1001
 ERROR_HISTORY = 0x1003  # pre-defined error field, kept if the EDS has it (newest in sub 1)
@@ -71,7 +70,7 @@ class EmulatedNode(ABC):
         self._errors: list[int] = []
         self._outbox: list[can.Message] = []
         self._now_ns = 0
-        self._routes: dict[int, _Handler] = {
+        self._routes: dict[int, Handler] = {
             int(FunctionCode.NMT): self._on_nmt,
             int(FunctionCode.SYNC): self._on_sync_frame,
             cob_id(FunctionCode.SDO_RX, node_id): self._on_sdo,
@@ -96,10 +95,10 @@ class EmulatedNode(ABC):
     def receive(self, msg: can.Message, t_ns: int) -> list[can.Message]:
         """Handle one frame received at ``t_ns``; returns the frames to send. Never raises."""
         self._now_ns = t_ns
-        try:
-            self._dispatch(msg)
-        except Exception:  # an emulator bug must not stop the loop; it is counted
-            self.stats.internal_errors += 1
+        if self.powered:
+            route(msg, t_ns, self.stats, self.node_id, self._handler_for)
+        else:
+            self.stats.foreign += 1  # a powered-off node hears nothing
         return self._flush()
 
     def on_sync(self, t_ns: int) -> list[can.Message]:
@@ -234,31 +233,16 @@ class EmulatedNode(ABC):
         out, self._outbox = self._outbox, []
         return out
 
-    def _dispatch(self, msg: can.Message) -> None:
-        stats = self.stats
-        if not self.powered:
-            stats.foreign += 1
-            return
-        if msg.is_error_frame:
-            stats.bus_errors += 1
-            return
-        cob = msg.arbitration_id
-        handler = None if msg.is_extended_id else self._routes.get(cob)
-        heartbeat = not msg.is_extended_id and cob & 0x780 == FunctionCode.HEARTBEAT
-        if handler is None and heartbeat and cob & 0x7F in self._consumers:
-            handler = self._on_consumed_heartbeat(cob & 0x7F)
-        if handler is None:
-            stats.count_unrouted(cob, msg.is_extended_id, self.node_id)
-            return
-        if msg.is_remote_frame:
-            stats.malformed += 1
-            return
-        if handler(msg.data):
-            stats.accepted += 1
-        else:
-            stats.malformed += 1
+    def _handler_for(self, cob: int) -> Handler | None:
+        """Handler of a base-format COB-ID: a route, or the heartbeat of a consumed node."""
+        handler = self._routes.get(cob)
+        if handler is None and cob & 0x780 == FunctionCode.HEARTBEAT:
+            node = cob & 0x7F
+            if node in self._consumers:
+                return self._on_consumed_heartbeat(node)
+        return handler
 
-    def _on_nmt(self, data: bytes | bytearray) -> bool:
+    def _on_nmt(self, data: bytes | bytearray, t_ns: int) -> bool:
         request = decode_nmt(data)
         if request is None:
             return False
@@ -269,13 +253,13 @@ class EmulatedNode(ABC):
                 self._set_nmt(STATE_AFTER_COMMAND[request.command])
         return True
 
-    def _on_sync_frame(self, data: bytes | bytearray) -> bool:
+    def _on_sync_frame(self, data: bytes | bytearray, t_ns: int) -> bool:
         if not is_sync_payload(data):
             return False
         self._sync()
         return True
 
-    def _on_sdo(self, data: bytes | bytearray) -> bool:
+    def _on_sdo(self, data: bytes | bytearray, t_ns: int) -> bool:
         if self.nmt_state not in (NmtState.PRE_OPERATIONAL, NmtState.OPERATIONAL):
             return False
         if len(data) != 8:
@@ -287,10 +271,10 @@ class EmulatedNode(ABC):
                                                data=response))
         return True
 
-    def _rpdo_handler(self, slot: int, layout: PdoLayout) -> _Handler:
+    def _rpdo_handler(self, slot: int, layout: PdoLayout) -> Handler:
         size, unpack = layout.size, layout.codec.unpack
 
-        def handle(data: bytes | bytearray) -> bool:
+        def handle(data: bytes | bytearray, t_ns: int) -> bool:
             if self.nmt_state is not NmtState.OPERATIONAL or not self.pdo_valid(layout):
                 return False
             if len(data) != size:
@@ -305,12 +289,12 @@ class EmulatedNode(ABC):
 
         return handle
 
-    def _on_consumed_heartbeat(self, node_id: int) -> _Handler:
-        def handle(data: bytes | bytearray) -> bool:
+    def _on_consumed_heartbeat(self, node_id: int) -> Handler:
+        def handle(data: bytes | bytearray, t_ns: int) -> bool:
             state = decode_heartbeat(data)
             if state is None:
                 return False
-            if self._consumers[node_id].on_heartbeat(state, self._now_ns) and not any(
+            if self._consumers[node_id].on_heartbeat(state, t_ns) and not any(
                 mon.state is HeartbeatState.TIMED_OUT for mon in self._consumers.values()
             ):
                 self._clear_error(ErrorCode.HEARTBEAT)

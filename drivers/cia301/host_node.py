@@ -1,7 +1,8 @@
 """The controller's view of one CANopen node: frames in, decoded state out, never raising.
 
 :meth:`HostNode.receive` is the one public entry of the 1 kHz path. It routes a frame by
-COB-ID to heartbeat, EMCY or one of the node's TPDOs (layouts from the node's EDS); a profile
+COB-ID (rule in :mod:`routing`) to heartbeat, EMCY or one of the node's TPDOs (layouts from the
+node's EDS); a profile
 subclass fills the one hook :meth:`HostNode._on_tpdo`. Every frame is counted in
 :attr:`HostNode.stats`; nothing blocks, nothing reads a clock: ``t_ns`` is passed in.
 """
@@ -9,7 +10,6 @@ subclass fills the one hook :meth:`HostNode._on_tpdo`. Every frame is counted in
 from __future__ import annotations
 
 from abc import ABC, abstractmethod
-from collections.abc import Callable
 from dataclasses import dataclass
 
 import can
@@ -21,9 +21,9 @@ from drivers.cia301.error_codes import error_name
 from drivers.cia301.heartbeat import HeartbeatMonitor, HeartbeatState
 from drivers.cia301.nmt import NmtState, decode_heartbeat
 from drivers.cia301.pdo_map import PdoLayout, pdo_layouts
+from drivers.cia301.routing import Handler, route
 from drivers.cia301.rx_stats import RxStats
 
-_Handler = Callable[[bytes | bytearray, int], bool]
 EMCY_HISTORY = 32  # EMCY events kept in HostNode.emcy_history
 
 
@@ -58,7 +58,7 @@ class HostNode(ABC):
         self.emcy_history: list[EmcyEvent] = []  # the last EMCY_HISTORY events, oldest first
         self.emcy_count = 0
         self.tpdos = tuple(layout for layout in pdo_layouts(od) if layout.is_tpdo)
-        self._routes: dict[int, _Handler] = {
+        self._routes: dict[int, Handler] = {
             cob_id(FunctionCode.HEARTBEAT, node_id): self._on_heartbeat,
             cob_id(FunctionCode.EMCY, node_id): self._on_emcy,
         }
@@ -69,10 +69,7 @@ class HostNode(ABC):
 
     def receive(self, msg: can.Message, t_ns: int) -> None:
         """Take one received frame (arrived at ``t_ns``); never raises, counts it in ``stats``."""
-        try:
-            self._dispatch(msg, t_ns)
-        except Exception:  # a decoder bug must not stop the 1 kHz loop; it is counted
-            self.stats.internal_errors += 1
+        route(msg, t_ns, self.stats, self.node_id, self._routes.get)
 
     def check_heartbeat(self, t_ns: int) -> HeartbeatState:
         """Heartbeat state of the node at ``t_ns`` (a timeout is detected here)."""
@@ -94,27 +91,9 @@ class HostNode(ABC):
         """The node rebooted (boot-up message): what was known about it is void."""
         return None  # default: nothing profile-specific to forget
 
-    # --- routing ------------------------------------------------------------------------------
+    # --- handlers -----------------------------------------------------------------------------
 
-    def _dispatch(self, msg: can.Message, t_ns: int) -> None:
-        stats = self.stats
-        if msg.is_error_frame:
-            stats.bus_errors += 1
-            return
-        cob = msg.arbitration_id
-        handler = None if msg.is_extended_id else self._routes.get(cob)
-        if handler is None:
-            stats.count_unrouted(cob, msg.is_extended_id, self.node_id)
-            return
-        if msg.is_remote_frame:
-            stats.malformed += 1
-            return
-        if handler(msg.data, t_ns):
-            stats.accepted += 1
-        else:
-            stats.malformed += 1
-
-    def _tpdo_handler(self, slot: int, layout: PdoLayout) -> _Handler:
+    def _tpdo_handler(self, slot: int, layout: PdoLayout) -> Handler:
         size, unpack = layout.size, layout.codec.unpack
 
         def handle(data: bytes | bytearray, t_ns: int) -> bool:

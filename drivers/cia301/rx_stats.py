@@ -27,10 +27,3 @@ class RxStats:
             + self.bus_errors
             + self.internal_errors
         )
-
-    def count_unrouted(self, can_id: int, is_extended: bool, node_id: int) -> None:
-        """A frame no handler takes: ``unknown`` if it carries this node's id, else ``foreign``."""
-        if not is_extended and can_id & 0x7F == node_id and can_id <= 0x7FF:
-            self.unknown += 1
-        else:
-            self.foreign += 1
