@@ -16,7 +16,6 @@ torque command back. At each SYNC it first applies the RPDO latched since the pr
 
 from __future__ import annotations
 
-import math
 from typing import Protocol
 
 from drivers.cia301.device_node import EmulatedNode
@@ -44,6 +43,7 @@ from drivers.cia402.state_machine import (
     Statusword,
     command_of,
 )
+from drivers.scale import PositionScale
 
 
 class DrivePlant(Protocol):
@@ -69,10 +69,9 @@ class EmulatedDrive(EmulatedNode):
         increments_per_rev: int = DEFAULT_INCREMENTS_PER_REV,
     ) -> None:
         self.plant = plant
-        self.increments_per_rev = increments_per_rev
+        self.scale = PositionScale(increments_per_rev)  # 0x608F, fixed
         self.state = DriveState.SWITCH_ON_DISABLED
         self.applied_torque_permille = 0.0  # last value handed to the plant
-        self._inc_per_rad = increments_per_rev / (2.0 * math.pi)
         self._last_controlword = 0
         self._latched: tuple[int, int] | None = None  # (controlword, target torque) from RPDO
         self._limited = False
@@ -83,7 +82,7 @@ class EmulatedDrive(EmulatedNode):
     # --- hooks: reset, NMT, SYNC ------------------------------------------------------------
 
     def _on_reset(self) -> None:
-        self.store.set(Obj.POSITION_ENCODER_RESOLUTION, 1, self.increments_per_rev)
+        self.store.set(Obj.POSITION_ENCODER_RESOLUTION, 1, self.scale.increments_per_rev)
         self.store.set(Obj.POSITION_ENCODER_RESOLUTION, 2, 1)
         self.state = DriveState.SWITCH_ON_DISABLED  # power-on self test is instant (0, 1)
         self._last_controlword = 0
@@ -115,12 +114,12 @@ class EmulatedDrive(EmulatedNode):
         plant = self.plant
         if slot == 0:
             current = saturate_i16(plant.current_permille())
-            position = wrap_i32(plant.motor_position_rad() * self._inc_per_rad)
+            position = wrap_i32(self.scale.counts(plant.motor_position_rad()))
             self.store.set(Obj.CURRENT_ACTUAL, 0, current)
             self.store.set(Obj.TORQUE_ACTUAL, 0, current)  # 1 ‰ torque = 1 ‰ current
             self.store.set(Obj.POSITION_ACTUAL, 0, position)
             return (self.store.get_int(Obj.STATUSWORD), current, position)
-        velocity = saturate_i32(plant.motor_velocity_rad_s() * self._inc_per_rad)
+        velocity = saturate_i32(self.scale.counts(plant.motor_velocity_rad_s()))
         self.store.set(Obj.VELOCITY_ACTUAL, 0, velocity)
         return (velocity,)
 

@@ -13,7 +13,6 @@ Nothing here blocks, raises on bad input, or reads a clock.
 
 from __future__ import annotations
 
-import math
 from dataclasses import dataclass
 
 import can
@@ -34,6 +33,7 @@ from drivers.cia402.state_machine import (
     DriveTarget,
     state_of,
 )
+from drivers.scale import PositionScale
 
 MS = 1_000_000  # ns
 
@@ -86,12 +86,9 @@ class DriveHost(HostNode):
         transition_timeout_ns: int = 100 * MS,
     ) -> None:
         super().__init__(node_id, load_od(node_id), heartbeat_timeout_ns)
-        if increments_per_rev <= 0:
-            raise ValueError("increments_per_rev must be positive")
-        self.increments_per_rev = increments_per_rev
+        self.scale = PositionScale(increments_per_rev)  # 0x6064/0x606C ↔ rad
         self.transition_timeout_ns = transition_timeout_ns
         self.rpdo_cob_id = pdo_layout(load_od(node_id), Obj.RPDO1_COMM).cob_id
-        self._rad_per_inc = 2.0 * math.pi / increments_per_rev
         self._pack = RPDO1.codec.pack
         self._statusword = 0
         self._state = DriveState.UNKNOWN
@@ -125,8 +122,8 @@ class DriveHost(HostNode):
                 self._current,
                 self._position,
                 self._velocity,
-                self._position * self._rad_per_inc,
-                self._velocity * self._rad_per_inc,
+                self.scale.to_rad(self._position),
+                self.scale.to_rad(self._velocity),
                 self._t_ns,
                 self._velocity_t_ns,
                 self._samples,

@@ -7,13 +7,13 @@ sensor) and the encoder keeps sampling: what to do with the data is the host's d
 
 from __future__ import annotations
 
-import math
 from typing import Protocol
 
 from drivers.cia301.device_node import EmulatedNode
 from drivers.cia301.integers import saturate_i32, wrap_i32
 from drivers.cia301.object_store import Value
 from drivers.cia406.objects import DEFAULT_INCREMENTS_PER_REV, DEFAULT_NODE_ID, Obj, load_od
+from drivers.scale import PositionScale
 
 
 class EncoderPlant(Protocol):
@@ -36,7 +36,7 @@ class EmulatedEncoder(EmulatedNode):
     ) -> None:
         self.plant = plant
         self.default_increments_per_rev = increments_per_rev
-        self._inc_per_rad = increments_per_rev / (2.0 * math.pi)
+        self.scale = PositionScale(increments_per_rev)  # follows 0x6001
         super().__init__(node_id, load_od(node_id))
 
     @property
@@ -46,15 +46,15 @@ class EmulatedEncoder(EmulatedNode):
 
     def _on_reset(self) -> None:
         self.store.set(Obj.MEASURING_UNITS_PER_REV, 0, self.default_increments_per_rev)
-        self._inc_per_rad = self.default_increments_per_rev / (2.0 * math.pi)
+        self.scale = PositionScale(self.default_increments_per_rev)
 
     def _on_object_write(self, index: int, subindex: int, value: Value) -> None:
         if index == Obj.MEASURING_UNITS_PER_REV and isinstance(value, int):
-            self._inc_per_rad = value / (2.0 * math.pi)
+            self.scale = PositionScale(value)  # ≥ 1: the EDS low limit
 
     def _sample(self, slot: int) -> tuple[int, ...]:
-        position = wrap_i32(self.plant.link_position_rad() * self._inc_per_rad)
-        speed = saturate_i32(self.plant.link_velocity_rad_s() * self._inc_per_rad)
+        position = wrap_i32(self.scale.counts(self.plant.link_position_rad()))
+        speed = saturate_i32(self.scale.counts(self.plant.link_velocity_rad_s()))
         self.store.set(Obj.POSITION, 0, position)
         self.store.set(Obj.SPEED, 1, speed)
         return (position, speed)

@@ -6,11 +6,11 @@ Per cycle, after the SYNC: ``host.receive(msg, t_ns)`` for each frame, then read
 
 from __future__ import annotations
 
-import math
 from dataclasses import dataclass
 
 from drivers.cia301.host_node import HostNode
 from drivers.cia406.objects import DEFAULT_INCREMENTS_PER_REV, DEFAULT_NODE_ID, load_od
+from drivers.scale import PositionScale
 
 MS = 1_000_000  # ns
 
@@ -38,10 +38,7 @@ class EncoderHost(HostNode):
         heartbeat_timeout_ns: int = 50 * MS,
     ) -> None:
         super().__init__(node_id, load_od(node_id), heartbeat_timeout_ns)
-        if increments_per_rev <= 0:
-            raise ValueError("increments_per_rev must be positive")
-        self.increments_per_rev = increments_per_rev
-        self._rad_per_inc = 2.0 * math.pi / increments_per_rev
+        self.scale = PositionScale(increments_per_rev)  # 0x6004/0x6030 ↔ rad
         self._position = 0
         self._speed = 0
         self._t_ns = -1
@@ -55,8 +52,8 @@ class EncoderHost(HostNode):
             self._feedback = EncoderFeedback(
                 self._position,
                 self._speed,
-                self._position * self._rad_per_inc,
-                self._speed * self._rad_per_inc,
+                self.scale.to_rad(self._position),
+                self.scale.to_rad(self._speed),
                 self._t_ns,
                 self._samples,
             )

@@ -1,26 +1,32 @@
-"""Encoder quantisation: what an absolute encoder of a given resolution reports."""
+"""Encoder quantisation: what an absolute encoder of a given resolution reports.
+
+The arithmetic is the drivers' own :class:`~drivers.scale.PositionScale` (the emulated devices
+encode and the hosts decode with it), so ``sim`` and a CAN run see bit-identical positions.
+"""
 
 from __future__ import annotations
 
-import math
+from functools import cache
 
-TWO_PI = 2.0 * math.pi
+from drivers.scale import PositionScale
+
+
+@cache
+def scale(increments_per_rev: int) -> PositionScale:
+    """The position scale of ``increments_per_rev`` (one per resolution)."""
+    return PositionScale(increments_per_rev)
 
 
 def to_increments(angle_rad: float, increments_per_rev: int) -> int:
-    """Position in increments (nearest count), as a CiA 402/406 device reports it.
-
-    The arithmetic is the emulated devices' own (θ·(N/2π), then nearest integer), so ``sim``
-    and a CAN run see bit-identical positions.
-    """
-    return round(angle_rad * (increments_per_rev / TWO_PI))
+    """Position in increments (nearest count), as a CiA 402/406 device reports it."""
+    return scale(increments_per_rev).to_increments(angle_rad)
 
 
 def to_rad(increments: int, increments_per_rev: int) -> float:
     """Angle in rad of a position in increments."""
-    return increments * (TWO_PI / increments_per_rev)
+    return scale(increments_per_rev).to_rad(increments)
 
 
 def quantise(angle_rad: float, increments_per_rev: int) -> float:
     """The angle as seen through an encoder of this resolution."""
-    return to_rad(to_increments(angle_rad, increments_per_rev), increments_per_rev)
+    return scale(increments_per_rev).quantise(angle_rad)

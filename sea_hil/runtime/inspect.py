@@ -22,6 +22,7 @@ from drivers.cia402 import load_od as drive_od
 from drivers.cia406 import Obj as EncoderObj
 from drivers.cia406 import load_od as encoder_od
 from drivers.errors import CanOpenError
+from drivers.scale import PositionScale
 from sea_hil.config import Config
 from sea_hil.errors import DeviceError, driver_errors
 
@@ -96,7 +97,7 @@ def status(cfg: Config, bus: can.BusABC, listen_s: float = 1.0) -> dict[str, Any
         "increments_per_rev": res,
         "position_deg": None
         if pos is None or not res
-        else math.degrees(int(pos) * 2 * math.pi / int(res)),
+        else math.degrees(PositionScale(int(res)).to_rad(int(pos))),
     }
     if not nodes and word is None and pos is None:
         raise DeviceError(
