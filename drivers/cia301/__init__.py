@@ -3,7 +3,8 @@
 Codecs (pure): :mod:`cob_id`, :mod:`nmt`, :mod:`sync`, :mod:`emcy`, :mod:`error_codes`,
 :mod:`sdo_codec`, :mod:`pdo_map`. State machines (pure, ``t_ns`` passed in):
 :mod:`heartbeat`, :mod:`sdo_client`, :mod:`sdo_server`. Node bases: :mod:`host_node`
-(controller's view), :mod:`device_node` (emulated device) on an :mod:`object_store`.
+(controller's view), :mod:`device_node` (emulated device) on an :mod:`object_store`; both sort
+received frames by one rule, :mod:`routing`.
 Bus I/O (bring-up only, may block): :mod:`bus_sdo`, :mod:`bringup`, :mod:`bus_io`.
 """
 
