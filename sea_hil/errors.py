@@ -1,5 +1,10 @@
 """The one exception root of sea-hil and its leaves.
 
+Driver errors (:mod:`drivers.errors`) become these where the runtime calls the drivers:
+:func:`driver_errors` re-raises ``NodeTimeout`` as ``FeedbackTimeout``, ``NodeError`` as
+``DeviceError``, ``BusIoError`` as ``BusError`` and ``EdsError`` as ``ConfigError``, with the
+same message, so the CLI maps them to its exit codes.
+
 ::
 
     SeaHilError
@@ -11,13 +16,6 @@
     └── SafetyFault(RuntimeError)      a run ended in a latched safety fault (CLI exit 1)
 
 Inside the 1 kHz cycle a trip is data (a safety status), never an exception.
-
-The drivers have their own tree (:mod:`drivers.errors`); where the runtime calls them,
-:func:`driver_errors` re-raises a driver error as the error above that the CLI maps to its exit
-code, with the same message::
-
-    NodeTimeout → FeedbackTimeout    NodeError → DeviceError
-    BusIoError  → BusError           EdsError  → ConfigError
 """
 
 from __future__ import annotations
