@@ -3,7 +3,7 @@
 The hosts decode positions and velocities with it, the emulated devices encode with it and the
 simulator quantises with it, so ``sim`` and a lockstep CAN run see bit-identical positions:
 θ·(N/2π) then the nearest integer on the device, increments·(2π/N) on the host. Imports only
-the standard library (no python-can), so ``sea_hil.model`` may use it.
+the standard library (no python-can), so the simulation model may use it.
 """
 
 from __future__ import annotations

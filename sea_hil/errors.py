@@ -13,9 +13,9 @@ same message, so the CLI maps them to its exit codes.
     ├── BusError(OSError)              a CAN bus cannot be opened or used (CLI exit 3)
     │   └── DeviceError                a device answered wrongly or not at all
     │       └── FeedbackTimeout(TimeoutError)  no feedback within its deadline
-    └── SafetyFault(RuntimeError)      a run ended in a latched safety fault (CLI exit 1)
 
-Inside the 1 kHz cycle a trip is data (a safety status), never an exception.
+Inside the 1 kHz cycle a trip is data (a safety status), never an exception: a run that
+ended in a latched trip returns it as its exit reason (CLI exit 1).
 """
 
 from __future__ import annotations
@@ -48,10 +48,6 @@ class DeviceError(BusError):
 
 class FeedbackTimeout(DeviceError, TimeoutError):
     """Feedback from a device did not arrive within its deadline."""
-
-
-class SafetyFault(SeaHilError, RuntimeError):
-    """A run ended because the safety layer latched a fault."""
 
 
 # most specific first: NodeTimeout is a NodeError
