@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import math
+from collections.abc import Callable
 
 import pytest
 from drivers_harness import FakeDrivePlant, FakeEncoderPlant
@@ -10,6 +11,8 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from drivers.cia301 import NmtCommand, make_nmt, make_sync
+from drivers.cia301.device_node import EmulatedNode
+from drivers.cia301.host_node import HostNode
 from drivers.cia402 import DriveHost, EmulatedDrive
 from drivers.cia406 import EmulatedEncoder, EncoderHost
 from drivers.scale import PositionScale
@@ -29,28 +32,28 @@ def test_scale_factors_are_the_reference_expressions() -> None:
         PositionScale(0)
 
 
-@settings(max_examples=200, deadline=None)
-@given(ANGLES, RESOLUTIONS)
-def test_encoder_device_host_and_sim_agree_bit_for_bit(q_rad: float, n: int) -> None:
+def encoder_pair(q_rad: float, n: int) -> tuple[EmulatedNode, HostNode, int]:
     device = EmulatedEncoder(FakeEncoderPlant(q_rad=q_rad), increments_per_rev=n)
-    host = EncoderHost(increments_per_rev=n)
-    device.boot(0)
-    device.receive(make_nmt(NmtCommand.START, 2), 0)
-    for frame in device.receive(make_sync(), 1):
-        host.receive(frame, 1)
-    assert host.feedback.samples == 1
-    assert host.feedback.position_rad == quantise(q_rad, n)  # == on purpose: bit-exact
-    assert host.feedback.position_rad == round(q_rad * (n / (2.0 * math.pi))) * (2.0 * math.pi / n)
+    return device, EncoderHost(increments_per_rev=n), 2  # node 2
 
 
-@settings(max_examples=200, deadline=None)
-@given(ANGLES, RESOLUTIONS)
-def test_drive_device_host_and_sim_agree_bit_for_bit(theta_rad: float, n: int) -> None:
+def drive_pair(theta_rad: float, n: int) -> tuple[EmulatedNode, HostNode, int]:
     device = EmulatedDrive(FakeDrivePlant(theta_rad=theta_rad), increments_per_rev=n)
-    host = DriveHost(increments_per_rev=n)
+    return device, DriveHost(increments_per_rev=n), 1  # node 1
+
+
+@pytest.mark.parametrize("pair", [encoder_pair, drive_pair])
+@settings(max_examples=200, deadline=None)
+@given(angle_rad=ANGLES, n=RESOLUTIONS)
+def test_device_host_and_sim_agree_bit_for_bit(
+    pair: Callable[[float, int], tuple[EmulatedNode, HostNode, int]], angle_rad: float, n: int
+) -> None:
+    device, host, node_id = pair(angle_rad, n)
     device.boot(0)
-    device.receive(make_nmt(NmtCommand.START, 1), 0)
+    device.receive(make_nmt(NmtCommand.START, node_id), 0)
     for frame in device.receive(make_sync(), 1):
         host.receive(frame, 1)
-    assert host.feedback.samples == 1
-    assert host.feedback.position_rad == quantise(theta_rad, n)
+    assert isinstance(host, DriveHost | EncoderHost) and host.feedback.samples == 1
+    position_rad = host.feedback.position_rad
+    assert position_rad == quantise(angle_rad, n)  # == on purpose: bit-exact
+    assert position_rad == round(angle_rad * (n / (2.0 * math.pi))) * (2.0 * math.pi / n)
