@@ -9,9 +9,9 @@ from pathlib import Path
 from sea_hil.compare import CONTROLLERS
 from sea_hil.config import Config, load_config, override
 from sea_hil.errors import UsageError
+from sea_hil.injection import Side
 from sea_hil.record.recorder import RecordSink
 from sea_hil.runtime.bus import BusSpec, from_config, parse_bus
-from sea_hil.runtime.faults import Side, check_sides, plan_of
 from sea_hil.runtime.session import default_log_path
 
 EXIT_OK, EXIT_FAULT, EXIT_USAGE, EXIT_BUS, EXIT_INTERRUPTED = 0, 1, 2, 3, 130
@@ -50,16 +50,14 @@ def add_faults_arg(p: argparse.ArgumentParser, sides: str) -> None:
         help=f"inject faults ({sides}): comma-separated NAME[=VALUE][@START_S[+DURATION_S]], "
         "e.g. 'wall=45:5000,load=3@1' (plant), 'drop=0.01,delay=2@1+0.1,freeze=link@1,"
         "noise=3,emcy=0x2310@1,hbstop=drive@1' (emulator), 'enobufs=0.05,rxerror@1' (host), "
-        "'seed=7'; see sea_hil/runtime/faults.py",
+        "'seed=7'; see sea_hil/injection.py",
     )
 
 
 def check_faults(cfg: Config, command: str) -> None:
     """Exit 2 for faults this command cannot apply (they belong to another process)."""
-    if not cfg.faults.spec.strip():
-        return
-    sides = {"sim": (Side.PLANT,), "emulate": (Side.PLANT, Side.EMULATOR), "run": (Side.HOST,)}
-    check_sides(plan_of(cfg), sides[command], f"sea-hil {command}")
+    sides = {"sim": (Side.PLANT,), "emulate": (Side.PLANT, Side.DEVICE), "run": (Side.HOST,)}
+    cfg.faults.plan.check_sides(sides[command], f"sea-hil {command}")
 
 
 def add_bus_arg(p: argparse.ArgumentParser, required: bool = True) -> None:

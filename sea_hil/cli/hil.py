@@ -26,9 +26,11 @@ from sea_hil.cli.common import (
 from sea_hil.cli.output import fmt_us, metrics_table, to_json
 from sea_hil.runtime.bus import open_bus
 from sea_hil.runtime.clock import try_realtime
-from sea_hil.runtime.controller import ControllerNode, RunOptions
+from sea_hil.runtime.controller import RunOptions
 from sea_hil.runtime.emulator import EmulatorNode
+from sea_hil.runtime.inject.device_filter import device_injector
 from sea_hil.runtime.session import (
+    controller_node,
     open_recorder,
     record_outcome,
     run_summary,
@@ -87,7 +89,8 @@ def cmd_emulate(args: argparse.Namespace) -> int:
     bus = open_bus(spec)
     stop: list[str] = []
     try:
-        emu = EmulatorNode(cfg, bus, lockstep=args.lockstep)
+        injector = device_injector(cfg)
+        emu = EmulatorNode(cfg, bus, lockstep=args.lockstep, device_filter=injector)
         emu.boot()
         mode = "lockstep" if args.lockstep else "real time"
         if not args.lockstep and not args.no_rt:
@@ -101,8 +104,8 @@ def cmd_emulate(args: argparse.Namespace) -> int:
         bus.shutdown()
     print(f"sea-hil emulate: stopped ({stop[0] if stop else 'done'}), {emu.stats.syncs} SYNCs, "
           f"{emu.plant.steps} plant periods", file=sys.stderr)
-    if emu.faults is not None:
-        injected = ", ".join(f"{k} {v}" for k, v in vars(emu.faults.stats).items() if v)
+    if injector is not None:
+        injected = ", ".join(f"{k} {v}" for k, v in vars(injector.stats).items() if v)
         print(f"sea-hil emulate: faults injected: {injected or 'none yet'}", file=sys.stderr)
     return EXIT_OK
 
@@ -117,7 +120,7 @@ def cmd_run(args: argparse.Namespace) -> int:
     bus = open_bus(spec)
     sink = open_recorder(path, cfg, sys.argv, spec, args.config or ())
     try:
-        node = ControllerNode(cfg, bus, RunOptions(
+        node = controller_node(cfg, bus, RunOptions(
             lockstep=args.lockstep, recorder=sink if path else None,
             realtime_scheduling=not args.no_rt,
             status_line=None if args.json else status_printer(),
