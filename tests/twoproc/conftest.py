@@ -9,6 +9,11 @@ Backends (one test class runs on each, like python-can's Back2Back tests):
 
 The frames on the wire are recorded independently of sea-hil: ``candump -L`` on vcan, a
 plain python-can listener (same output format) on udp_multicast.
+
+A listener is ready when it provably receives: listen.py says ``ready`` after joining the
+multicast group; candump prints nothing until a frame, so probe frames are sent until one is
+printed (and then removed from its output). A listener that dropped frames (its receive
+buffer full) fails the test with that cause, not as a missing frame.
 """
 
 from __future__ import annotations
@@ -27,6 +32,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
+import can
 import pytest
 
 HERE = Path(__file__).resolve().parent
@@ -35,6 +41,7 @@ VCAN = os.environ.get("SEA_HIL_VCAN", "")
 IN_VM = bool(os.environ.get("SEA_HIL_IN_VM"))
 SLOW = float(os.environ.get("SEA_HIL_SLOWDOWN", "25" if IN_VM else "1"))  # TCG is ~20× slower
 _ns_names = itertools.count()
+PROBE_ID = 0x7FF  # no CANopen function code uses it (heartbeats end at 0x77F)
 
 
 @dataclass(frozen=True)
@@ -82,6 +89,14 @@ class Proc:
     def wait_ready(self, timeout_s: float) -> None:
         if not self._ready.wait(timeout_s):
             raise AssertionError(f"process did not start within {timeout_s:g} s")
+
+    def wait_line(self, lines: list[str], wanted: str, timeout_s: float) -> None:
+        """Wait until ``wanted`` occurs in one of the lines (stdout_lines or stderr_lines)."""
+        deadline = time.monotonic() + timeout_s
+        while not any(wanted in line for line in list(lines)):
+            if self.popen.poll() is not None or time.monotonic() > deadline:
+                raise AssertionError(f"no {wanted!r} from {self.popen.args}: {self.stderr_lines}")
+            time.sleep(0.01)
 
     def stop(self, sig: int = signal.SIGTERM, timeout_s: float = 20.0) -> int:
         if self.popen.poll() is None:
@@ -156,14 +171,35 @@ class Backend:
     def listen(self) -> Proc:
         p = self.start(self.listener, ready=False)
         if self.name == "udp":
-            p.wait_ready(30 * SLOW)
+            p.wait_line(p.stderr_lines, "ready", 30 * SLOW)
         else:
-            time.sleep(0.5 * SLOW)  # candump prints nothing until the first frame
+            probe_candump(p, 30 * SLOW)
         return p
+
+    def stop_listener(self, p: Proc) -> None:
+        """Stop the listener; fail if it lost frames (listen.py counts the kernel's drops)."""
+        p.stop()
+        dropped = [line for line in p.stderr_lines if line.startswith("dropped ")]
+        assert dropped in ([], ["dropped 0"]), f"listener {dropped[0]} datagrams (buffer full)"
 
     def close(self) -> None:
         for p in self.procs:
             p.stop(signal.SIGKILL if p.popen.poll() is None else signal.SIGTERM)
+
+
+def probe_candump(p: Proc, timeout_s: float) -> None:
+    """Send probes until candump prints one, then a last one; drop them from its output."""
+    with can.Bus(interface="socketcan", channel=VCAN) as bus:
+        deadline = time.monotonic() + timeout_s
+        while not any(f"{PROBE_ID:03X}#" in line for line in list(p.stdout_lines)):
+            if time.monotonic() > deadline:
+                raise AssertionError(f"candump printed no probe within {timeout_s:g} s")
+            bus.send(can.Message(arbitration_id=PROBE_ID, data=b"\x00", is_extended_id=False))
+            time.sleep(0.05)  # poll interval: a probe sent before candump bound is missed
+        # candump prints in order: once the last probe shows, no earlier one is still to come
+        bus.send(can.Message(arbitration_id=PROBE_ID, data=b"\xff", is_extended_id=False))
+        p.wait_line(p.stdout_lines, f"{PROBE_ID:03X}#FF", timeout_s)
+    p.stdout_lines[:] = [line for line in p.stdout_lines if f" {PROBE_ID:03X}#" not in line]
 
 
 def _netns_backend() -> Iterator[Backend]:
@@ -230,7 +266,11 @@ def wait_for_frame(
         if len(hits) >= count:
             return frames
         if time.monotonic() > deadline:
-            raise AssertionError(f"listener saw {len(hits)} of {count} frames 0x{can_id:03X}")
+            listener.stop()  # listen.py then reports its drops
+            raise AssertionError(
+                f"listener saw {len(hits)} of {count} frames 0x{can_id:03X} "
+                f"({len(frames)} frames in all; listener stderr {listener.stderr_lines})"
+            )
         time.sleep(0.02)
 
 

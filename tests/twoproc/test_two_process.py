@@ -104,11 +104,11 @@ def test_bring_up_frames_on_the_wire(backend: Backend, tmp_path: Path) -> None:
     """SDO configuration, NMT start, SYNC/PDO cycle and bring-down, checked byte by byte."""
     listener = backend.listen()
     emu = backend.emulate("--lockstep")
-    code, _ = backend.run_json("--lockstep", "--controller", "rrc", "--duration", "0.2")
+    code, run = backend.run_json("--lockstep", "--controller", "rrc", "--duration", "0.2")
+    assert code == 0, run
     wait_for_frame(listener, NMT, bytes([0x02, 0x02]))  # the NMT stop of the encoder
     emu.stop()
-    listener.stop()
-    assert code == 0
+    backend.stop_listener(listener)
     frames = parse_candump(listener.stdout_lines)
     ids = [f.can_id for f in frames]
     # SDO: 0x6060 := 10 (CST) to the drive: expedited download of one byte, 2F 60 60 00 0A
@@ -150,7 +150,7 @@ def test_emulator_killed_latches_stale_feedback(backend: Backend, tmp_path: Path
     run = backend.start_run("--json", "--config", cfg)
     wait_for_frame(listener, 0x201, count=50, timeout_s=60)  # the loop is running
     emu.stop(signal.SIGKILL)
-    listener.stop()
+    backend.stop_listener(listener)
     code = run.popen.wait(timeout=60 * SLOW)
     out = json.loads("\n".join(run.stdout_lines) or run.popen.stdout.read())  # type: ignore[union-attr]
     assert code == 1
@@ -168,7 +168,7 @@ def test_controller_killed_drive_quick_stops(backend: Backend) -> None:
     wait_for_frame(listener, 0x81, timeout_s=10)  # the drive's EMCY
     status = backend.sea_hil("status", "--bus", backend.bus, "--json", "--listen", "0.3")
     emu.stop()
-    listener.stop()
+    backend.stop_listener(listener)
     frames = parse_candump(listener.stdout_lines)
     beats = [f.t_s for f in frames if f.can_id == HB + 0x7F]
     emcy = [f for f in frames if f.can_id == 0x81 and f.data[:2] == bytes.fromhex("3081")]
@@ -187,7 +187,7 @@ def test_sigint_leaves_drive_disabled_and_stopped(backend: Backend) -> None:
     code = run.stop(signal.SIGINT)
     wait_for_frame(listener, NMT, bytes([0x02, 0x02]))
     emu.stop()
-    listener.stop()
+    backend.stop_listener(listener)
     assert code == 130
     frames = parse_candump(listener.stdout_lines)
     stops = [i for i, f in enumerate(frames) if f.can_id == NMT and f.data == b"\x02\x01"]
@@ -208,7 +208,7 @@ def test_status_and_estop(backend: Backend) -> None:
     estop = backend.sea_hil("estop", "--bus", backend.bus, "--json")
     wait_for_frame(listener, NMT, bytes([0x02, 0x00]))
     emu.stop()
-    listener.stop()
+    backend.stop_listener(listener)
     assert status.returncode == 0, status.stderr
     s = json.loads(status.stdout)
     assert s["drive"]["name"] and s["encoder"]["name"]
