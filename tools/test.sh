@@ -49,11 +49,11 @@ case $tier in
       exit 1
     fi
     tools/vm/vcan-vm --timeout 1500 -- env SEA_HIL_VCAN=vcan0 SEA_HIL_REQUIRE_VCAN=1 \
-      "$vpy" -m pytest -q -p no:cacheprovider -p no:hypothesispytest --durations=5 -m vcan "${vcan_tests[@]}" \
-      -k "not realtime and not identical and not controller_killed and not sigint"
+      "$vpy" -m pytest -q -p no:cacheprovider -p no:hypothesispytest --durations=5 \
+      -m "vcan and not vm_heavy" "${vcan_tests[@]}"
     # Under TCG Python is ~20x slower: the VM runs the tier's core (bring-up and frames on
-    # the wire, step vs sim for RRC and L1-RRC, watchdog trip, status, estop); the host tier
-    # runs the rest on udp_multicast, and a native vcan host runs all of it.
+    # the wire, step vs sim for RRC and L1-RRC, watchdog trip, status, estop); the tests
+    # marked vm_heavy run on the host tier on udp_multicast, and a native vcan host runs all.
     ;;
   skip)
     if [ "${CI:-}" = true ]; then echo "the vcan tier cannot be skipped in CI" >&2; exit 1; fi

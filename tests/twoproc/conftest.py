@@ -246,7 +246,12 @@ def _vcan_backend() -> Iterator[Backend]:
         backend.close()
 
 
-@pytest.fixture(params=["udp", pytest.param("vcan", marks=pytest.mark.vcan)])
+@pytest.fixture(
+    params=[
+        pytest.param("udp", marks=pytest.mark.netns),
+        pytest.param("vcan", marks=pytest.mark.vcan),
+    ]
+)
 def backend(request: pytest.FixtureRequest) -> Iterator[Backend]:
     yield from (_netns_backend() if request.param == "udp" else _vcan_backend())
 

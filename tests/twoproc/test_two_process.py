@@ -78,6 +78,7 @@ def test_lockstep_step_matches_sim(
     assert run["faults"] == [] and run["exit"] == "completed"
 
 
+@pytest.mark.vm_heavy
 def test_two_lockstep_runs_print_identical_json(backend: Backend) -> None:
     outputs = []
     for _ in range(2):
@@ -159,6 +160,7 @@ def test_emulator_killed_latches_stale_feedback(backend: Backend, tmp_path: Path
     assert out["exit"] == "fault"
 
 
+@pytest.mark.vm_heavy
 def test_controller_killed_drive_quick_stops(backend: Backend) -> None:
     listener = backend.listen()
     emu = backend.emulate("--lockstep")  # heartbeats are on the wall clock in any mode
@@ -179,6 +181,7 @@ def test_controller_killed_drive_quick_stops(backend: Backend) -> None:
     assert state == "QUICK STOP ACTIVE"
 
 
+@pytest.mark.vm_heavy
 def test_sigint_leaves_drive_disabled_and_stopped(backend: Backend) -> None:
     listener = backend.listen()
     emu = backend.emulate("--lockstep")
@@ -230,6 +233,7 @@ def test_status_without_devices_is_a_bus_error(backend: Backend) -> None:
     assert "no CANopen node answered" in done.stderr
 
 
+@pytest.mark.vm_heavy
 def test_realtime_1khz_for_10_s(backend: Backend, tmp_path: Path) -> None:
     """Real time: the step matches sim, and no deadline is missed beyond the tolerance.
 
