@@ -129,8 +129,10 @@ def test_demo_writes_its_report_next_to_its_logs(
     assert {line.split("|")[1].strip() for line in table[2:]} == {"rrc", "l1rrc", "l1rrc-gc"}
     assert "](demo-report.png)" in text
     assert_png(png)
-    for log in logs:  # each log has its outcome and replays
-        assert load_run(log).outcome is not None
+    for log in logs:  # each log has its outcome and replays bit for bit
+        run = load_run(log)
+        assert run.outcome is not None
+        assert replay(run).ok, log
 
 
 # ----------------------------------------------------------------- errors and help

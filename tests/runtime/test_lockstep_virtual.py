@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-import math
 from collections.abc import Callable
 
 import pytest
@@ -126,8 +125,8 @@ def test_controller_heartbeat_loss_quick_stops_the_drive(make_pair: Callable[...
         emu.tick()
     lost_after_ms = (clock["t"] - t_dead) / 1e6
     assert emu.drive.state is DriveState.QUICK_STOP_ACTIVE
-    assert lost_after_ms <= timeout_ms + 1
+    # the consumer time runs from the last heartbeat, sent at most one period before the death
+    assert timeout_ms - cfg.can.heartbeat_period_ms <= lost_after_ms <= timeout_ms + 1
     emcy = [m for m in sent if m.arbitration_id == 0x80 + cfg.can.drive_node]
     assert emcy and int.from_bytes(emcy[0].data[0:2], "little") == 0x8130
     assert emu.plant.command_permille == 0.0
-    assert not math.isnan(lost_after_ms)

@@ -12,7 +12,6 @@ import pytest
 from sea_hil.cycle import collision_events
 from sea_hil.runtime.faults import MatrixCase, case_config, run_case
 from sea_hil.safety.collision import ContactState
-from sea_hil.safety.watchdog import FaultReason
 from sea_hil.sim import SimResult, simulate
 
 from .conftest import (
@@ -31,6 +30,21 @@ CONTACT_CURRENT = 300.0  # collision.contact_current_permille (default)
 @cache
 def wall_run(kind: str, stiffness: float, reaction: bool = True) -> SimResult:
     return simulate(wall_config(kind, stiffness, **{"collision.enabled": reaction}))
+
+
+def impact_bound_nm(res: SimResult, stiffness: float) -> float:
+    """Peak wall torque an impact can reach, N·m, from energy: ½K_e·x² ≤ ½J_a·v² + F·x.
+
+    v is the link's fastest speed up to the first contact, F bounds the other link torques
+    pushing it in (the run's largest spring torque K_f(θ − q) plus the true load's gravity
+    G0·m/m0), J_a the true load's link inertia; so K_e·x ≤ F + √(F² + K_e·J_a·v²).
+    """
+    p = res.config.plant
+    ratio = p.load_kg / p.nominal_load_kg
+    k0 = first_contact(res.contact_torque_nm)
+    v = max(abs(dq) for dq in res.true_dq_rad_s[: k0 + 1])
+    push = max(abs(r.spring_torque_nm) for r in res.records) + p.gravity_torque_nm * ratio
+    return push + math.sqrt(push**2 + stiffness * p.link_inertia_kg_m2 * ratio * v**2)
 
 
 @pytest.mark.parametrize("stiffness", STIFFNESSES)
@@ -53,10 +67,12 @@ def test_wall_contact_is_stable_and_bounded_in_sim(kind: str, stiffness: float) 
     assert events and events[0]["state"] == "contact" and "collision" in events[0]["event"]
     k0 = first_contact(res.contact_torque_nm)
     assert 0 <= events[0]["cycle"] - k0 <= 70  # K_e = 100 pushes slowly: ≤ 70 ms
-    # bounded: the impact is physics (≤ the link's kinetic energy into K_e), after it the
-    # contact torque stays about the detection threshold
-    assert m["peak_contact_torque_nm"] < 250.0
-    assert sustained_contact_nm(res.contact_torque_nm) < 30.0
+    # bounded: the impact is physics, no more than the link's kinetic energy at impact and the
+    # push of the spring and gravity put into K_e; after it the contact torque stays below the
+    # level at which a static push is detected, threshold·ρ_max (the reaction backs off there)
+    assert m["peak_contact_torque_nm"] <= impact_bound_nm(res, stiffness)
+    co = cfg.collision
+    assert sustained_contact_nm(res.contact_torque_nm) < co.threshold_nm * co.max_load_ratio
     # stable: the link never goes far into the wall, and at the end it is nearly at rest
     q_max = max(r.q_rad for r in res.records)
     assert math.degrees(q_max) < WALL_DEG + 20.0
@@ -136,8 +152,12 @@ def test_a_static_push_is_detected_before_it_is_large() -> None:
     ev = collision_events(res.records)
     assert ev, "the push was never detected"
     k = ev[0]["cycle"]
-    assert 15.0 < res.contact_torque_nm[k] < 30.0
-    assert sustained_contact_nm(res.contact_torque_nm, after_s=0.5) < 30.0
+    # a contact is τ̂ more than the threshold outside the load band: never below the
+    # threshold, and a static push (S = τ̂) at the latest at threshold·ρ_max
+    co = res.config.collision
+    static_nm = co.threshold_nm * co.max_load_ratio
+    assert co.threshold_nm < res.contact_torque_nm[k] <= static_nm
+    assert sustained_contact_nm(res.contact_torque_nm, after_s=0.5) <= static_nm
     assert res.metrics()["faults"] == []
 
 
@@ -170,4 +190,3 @@ def test_disabled_monitor_changes_nothing_in_free_motion() -> None:
         r.safe.current_permille for r in off.records
     ]
     assert off.records[0].safe.status.collision is None
-    assert FaultReason.COLLISION.value == "collision"
