@@ -9,17 +9,13 @@ from typing import Any
 
 import numpy as np
 import pytest
+from helpers import config
 
-from sea_hil.config import Config, load_config, override
 from sea_hil.sim import SimResult, simulate
 
 K_F, J_A, G0, M0 = 125.478, 0.345, 8.856, 1.5
 OMEGA = math.sqrt(K_F / J_A)
 TARGET = math.pi / 2
-
-
-def config(**keys: Any) -> Config:
-    return override(load_config(None), "test", **keys)
 
 
 @cache

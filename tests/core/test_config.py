@@ -7,17 +7,9 @@ import json
 from pathlib import Path
 
 import pytest
+from helpers import REPO, cli
 
-from sea_hil.cli import main
 from sea_hil.config import Config, load_config
-
-REPO = Path(__file__).resolve().parents[2]
-
-
-def run_cli(capsys: pytest.CaptureFixture[str], *argv: str) -> tuple[int, str, str]:
-    code = main(list(argv))
-    out, err = capsys.readouterr()
-    return code, out, err
 
 
 @pytest.mark.parametrize(
@@ -41,7 +33,7 @@ def test_bad_values_name_file_and_key(
 ) -> None:
     f = tmp_path / "bad.yaml"
     f.write_text(text)
-    code, out, err = run_cli(capsys, "config", "check", str(f))
+    code, out, err = cli(capsys, "config", "check", str(f))
     assert code == 2
     assert out == ""
     line = err.strip()
@@ -52,21 +44,21 @@ def test_bad_values_name_file_and_key(
 def test_yaml_syntax_error(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
     f = tmp_path / "broken.yaml"
     f.write_text("plant:\n  motor_inertia_kg_m2: [0.3\n")
-    code, _, err = run_cli(capsys, "sim", "--config", str(f))
+    code, _, err = cli(capsys, "sim", "--config", str(f))
     assert code == 2
     assert f"{f}:" in err and "YAML syntax error" in err and "\n" not in err.strip()
 
 
 def test_missing_file(capsys: pytest.CaptureFixture[str]) -> None:
-    code, _, err = run_cli(capsys, "sim", "--config", "/nonexistent/x.yaml")
+    code, _, err = cli(capsys, "sim", "--config", "/nonexistent/x.yaml")
     assert code == 2
     assert "/nonexistent/x.yaml: no such file" in err
 
 
 def test_bad_override_from_the_command_line(capsys: pytest.CaptureFixture[str]) -> None:
-    code, _, err = run_cli(capsys, "sim", "--load-kg", "-2")
+    code, _, err = cli(capsys, "sim", "--load-kg", "-2")
     assert code == 2 and "--load-kg: plant.load_kg: must be > 0" in err
-    code, _, err = run_cli(capsys, "sim", "--duration", "-1")
+    code, _, err = cli(capsys, "sim", "--duration", "-1")
     assert code == 2 and "--duration" in err
 
 
@@ -92,13 +84,13 @@ def test_files_merge_in_order() -> None:
 
 
 def test_config_check_prints_resolved_yaml(capsys: pytest.CaptureFixture[str]) -> None:
-    code, out, _ = run_cli(capsys, "config", "check", str(REPO / "config/scenarios/wall.yaml"))
+    code, out, _ = cli(capsys, "config", "check", str(REPO / "config/scenarios/wall.yaml"))
     assert code == 0
     assert "position_deg: 45.0" in out and "motor_inertia_kg_m2: 0.294" in out
 
 
 def test_sim_json_has_the_documented_keys(capsys: pytest.CaptureFixture[str]) -> None:
-    code, out, _ = run_cli(capsys, "sim", "--controller", "l1rrc", "--duration", "1.5", "--json")
+    code, out, _ = cli(capsys, "sim", "--controller", "l1rrc", "--duration", "1.5", "--json")
     assert code == 0
     m = json.loads(out)
     for key in (
@@ -119,7 +111,7 @@ def test_sim_json_has_the_documented_keys(capsys: pytest.CaptureFixture[str]) ->
 
 
 def test_sim_compare_table(capsys: pytest.CaptureFixture[str]) -> None:
-    code, out, _ = run_cli(capsys, "sim", "--compare", "--duration", "1.0", "--json")
+    code, out, _ = cli(capsys, "sim", "--compare", "--duration", "1.0", "--json")
     rows = json.loads(out)
     assert code == 0
     assert {(r["controller"], r["load_kg"]) for r in rows} == {
@@ -128,7 +120,7 @@ def test_sim_compare_table(capsys: pytest.CaptureFixture[str]) -> None:
 
 
 def test_wall_options_reach_the_plant(capsys: pytest.CaptureFixture[str]) -> None:
-    _, out, _ = run_cli(
+    _, out, _ = cli(
         capsys,
         "sim",
         "--controller",

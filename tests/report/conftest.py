@@ -10,19 +10,15 @@ from pathlib import Path
 from typing import Any
 
 import pytest
+from helpers import config
 
-from sea_hil.cli import main
 from sea_hil.cli_format import to_json
-from sea_hil.config import Config, load_config, override
+from sea_hil.config import Config
 from sea_hil.runtime.controller import RunResult
 from sea_hil.runtime.emulator import EmulatorNode
 from sea_hil.runtime.session import open_recorder, run_in_process, run_summary
 
 _channels = itertools.count()
-
-
-def config(**keys: Any) -> Config:
-    return override(load_config(None), "test", **keys)
 
 
 @dataclass
@@ -45,14 +41,6 @@ def logged_run(
     m = run_summary(res)
     m["log"] = str(path)  # as cmd_run adds it
     return LoggedRun(path, res, json.loads(to_json(m)))
-
-
-def cli(capsys: pytest.CaptureFixture[str], *argv: str) -> tuple[int, str, str]:
-    """Run ``sea-hil argv``; returns (exit code, stdout, stderr)."""
-    capsys.readouterr()
-    code = main(list(argv))
-    out, err = capsys.readouterr()
-    return code, out, err
 
 
 @pytest.fixture(scope="module")

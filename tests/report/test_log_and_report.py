@@ -10,6 +10,7 @@ from pathlib import Path
 
 import can
 import pytest
+from helpers import cli, config
 from jsonschema import Draft202012Validator
 from mcap.reader import make_reader
 
@@ -22,7 +23,7 @@ from sea_hil.runtime.controller import ControllerNode, RunOptions
 from sea_hil.runtime.emulator import EmulatorNode
 from sea_hil.runtime.session import open_recorder, record_outcome, run_summary
 
-from .conftest import LoggedRun, cli, config
+from .conftest import LoggedRun
 
 
 def test_one_state_message_per_cycle(l1_run: LoggedRun) -> None:

@@ -6,13 +6,14 @@ import json
 from pathlib import Path
 
 import pytest
+from helpers import cli
 
 from sea_hil.cli import build_parser
 from sea_hil.record import Recorder, add_sea_channels
 from sea_hil.report.log import load_run
 from sea_hil.report.replay import replay
 
-from .conftest import LoggedRun, cli
+from .conftest import LoggedRun
 
 PNG_MAGIC = b"\x89PNG\r\n\x1a\n"
 

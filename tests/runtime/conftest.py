@@ -10,15 +10,11 @@ from typing import Any
 import can
 import pytest
 
-from sea_hil.config import Config, load_config, override
+from sea_hil.config import Config
 from sea_hil.runtime.controller import ControllerNode, RunOptions
 from sea_hil.runtime.emulator import EmulatorNode
 
 _names = itertools.count()
-
-
-def config(**keys: Any) -> Config:
-    return override(load_config(None), "test", **keys)
 
 
 @dataclass

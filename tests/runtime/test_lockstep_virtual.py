@@ -5,6 +5,7 @@ from __future__ import annotations
 from collections.abc import Callable
 
 import pytest
+from helpers import config
 
 from drivers.cia301.error_codes import ErrorCode
 from drivers.cia301.nmt import NmtState
@@ -14,7 +15,7 @@ from sea_hil.runtime.emulator import EmulatorNode
 from sea_hil.safety.watchdog import FaultReason
 from sea_hil.sim import simulate
 
-from .conftest import Pair, config
+from .conftest import Pair
 
 
 def assert_current_within_limit(records: list, limit: float) -> None:  # type: ignore[type-arg]
@@ -85,14 +86,18 @@ def test_operator_stop_brings_the_drive_down(make_pair: Callable[..., Pair]) -> 
     pair = make_pair(cfg)
     node = pair.node
 
+    at_request: list[int] = []
+
     def stop_half_way(emu: EmulatorNode) -> None:
         if emu.stats.syncs == 500:
+            at_request.append(len(node.result.records))
             node.request_stop("SIGINT")
 
     pair.emu.on_sync = stop_half_way
     res = node.execute()
     assert res.exit_reason == "interrupted"
-    assert 400 < len(res.records) < 600
+    # the loop ends after the cycle under way when the stop was asked for
+    assert at_request and 0 <= len(res.records) - at_request[0] <= 1
     assert pair.emu.drive.state is DriveState.SWITCH_ON_DISABLED
     assert pair.emu.drive.nmt_state is NmtState.STOPPED
 

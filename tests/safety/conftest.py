@@ -5,15 +5,13 @@ from __future__ import annotations
 import math
 from typing import Any
 
-from sea_hil.config import Config, load_config, override
+from helpers import config
+
+from sea_hil.config import Config
 from sea_hil.cycle import CycleRecord
 
 WALL_DEG = 45.0
 STIFFNESSES = (100.0, 1000.0, 5000.0)  # K_e, N·m/rad
-
-
-def config(**keys: Any) -> Config:
-    return override(load_config(None), "test", **keys)
 
 
 def wall_config(kind: str, stiffness: float, duration_s: float = 3.0, **keys: Any) -> Config:

@@ -8,6 +8,7 @@ from functools import cache
 from pathlib import Path
 
 import pytest
+from helpers import config
 
 from sea_hil.cycle import collision_events
 from sea_hil.runtime.faults import MatrixCase, case_config, run_case
@@ -18,7 +19,6 @@ from .conftest import (
     STIFFNESSES,
     WALL_DEG,
     assert_current_within_limit,
-    config,
     first_contact,
     sustained_contact_nm,
     wall_config,

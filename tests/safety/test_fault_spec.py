@@ -6,6 +6,7 @@ from __future__ import annotations
 import math
 
 import pytest
+from helpers import config
 
 from sea_hil import build
 from sea_hil.errors import ConfigError, UsageError
@@ -20,8 +21,6 @@ from sea_hil.runtime.faults import (
     run_case,
 )
 from sea_hil.sim import simulate
-
-from .conftest import config
 
 
 def test_a_spec_parses_into_sides_windows_and_values() -> None:

@@ -8,6 +8,7 @@ from collections.abc import Callable, Iterator
 
 import can
 import pytest
+from helpers import config
 
 from drivers.cia402 import DriveState
 from sea_hil.errors import BusError
@@ -15,8 +16,6 @@ from sea_hil.runtime.controller import ControllerNode, RunOptions
 from sea_hil.runtime.emulator import EmulatorNode
 from sea_hil.safety.watchdog import FaultReason
 from sea_hil.sim import simulate
-
-from .conftest import config
 
 
 class FlakyBus(can.BusABC):

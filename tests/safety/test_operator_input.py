@@ -9,9 +9,9 @@ from typing import Any
 
 import can
 import pytest
+from helpers import cli
 
 import sea_hil.runtime.bus as bus_module
-from sea_hil import cli
 
 
 class Spy:
@@ -48,14 +48,6 @@ def spy(monkeypatch: pytest.MonkeyPatch) -> Iterator[Spy]:
     yield s
     for b in s.buses:
         b.shutdown()
-
-
-def run_cli(capsys: pytest.CaptureFixture[str], *argv: str) -> tuple[int, str]:
-    try:
-        code = cli.main(list(argv))
-    except SystemExit as exc:  # argparse's own usage errors
-        code = int(exc.code or 0)
-    return code, capsys.readouterr().err
 
 
 @pytest.fixture
@@ -101,7 +93,7 @@ def test_bad_input_exits_2_without_a_frame(
     argv, message = CASES[name]
     assert message
     argv = [a.replace("{over}", over_rated) for a in argv]
-    code, err = run_cli(capsys, *argv)
+    code, _, err = cli(capsys, *argv)
     assert code == 2, err
     assert message in err
     assert "Traceback" not in err

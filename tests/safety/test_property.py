@@ -7,6 +7,7 @@ import math
 from dataclasses import dataclass
 from functools import cache
 
+from helpers import config
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
@@ -15,8 +16,6 @@ from sea_hil.config import Config
 from sea_hil.safety.collision import ContactState
 from sea_hil.safety.guard import Health
 from sea_hil.signals import Command, Estimates, Observation
-
-from .conftest import config
 
 NAN, INF = math.nan, math.inf
 nasty = st.sampled_from([NAN, INF, -INF, 1e306, -1e306, 1e12, -1e12, 0.0, -0.0, 5e-324])
