@@ -60,8 +60,13 @@ def test_lowpass_mean_delay_is_one_over_Ka() -> None:
     # mean delay of a unity-DC-gain filter = −C'(0); for C = K_a/(s(Ts+1)³+K_a) it is 1/K_a
     T, K_a = 0.01, 10.0
     den = design.lowpass_denominator(T, K_a)
-    # C(s) = K_a / den(s): C'(0) = −K_a·den'(0)/den(0)² = −den[-2]/K_a
-    assert den[-2] / K_a == pytest.approx(1 / K_a)
+
+    def C(s: float) -> float:
+        return K_a / float(np.polyval(den, s))
+
+    h = 1e-6  # central difference for C'(0)
+    assert C(0.0) == pytest.approx(1.0, rel=1e-12)
+    assert -(C(h) - C(-h)) / (2 * h) == pytest.approx(1 / K_a, rel=1e-6)
 
 
 def test_unmatched_path_for_link_disturbance_is_the_papers_polynomial() -> None:
