@@ -135,7 +135,7 @@ def main() -> int:
     text = (
         "Each fault over the full CAN stack (in-process, virtual bus, lockstep, L1-RRC, "
         "0 → 90° step, 1 s, faults at 0.5 s unless stated; `tools/fault_matrix.py`, "
-        "asserted by `tests/safety/test_fault_matrix.py`). Reaction: cycles from the onset "
+        "asserted by `tests/injection/test_fault_matrix.py`). Reaction: cycles from the onset "
         "to the latched quick stop. Log: the MCAP `/sea/state` cycles read back are "
         "0…n−1 without a gap.\n\n" + matrix_markdown(results)
     )
