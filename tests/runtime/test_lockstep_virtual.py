@@ -6,6 +6,7 @@ from collections.abc import Callable
 
 import can
 import pytest
+from helpers import config
 
 from drivers.cia301.error_codes import ErrorCode
 from drivers.cia301.nmt import NmtState
@@ -15,8 +16,6 @@ from sea_hil.runtime.emulator import EmulatorNode
 from sea_hil.runtime.session import InProcessPair
 from sea_hil.safety.watchdog import FaultReason
 from sea_hil.sim import simulate
-
-from .conftest import config
 
 
 def assert_current_within_limit(records: list, limit: float) -> None:  # type: ignore[type-arg]
@@ -89,14 +88,18 @@ def test_operator_stop_brings_the_drive_down(make_pair: Callable[..., InProcessP
     pair = make_pair(cfg)
     node = pair.node
 
+    at_request: list[int] = []
+
     def stop_half_way(emu: EmulatorNode) -> None:
         if emu.stats.syncs == 500:
+            at_request.append(len(node.result.records))
             node.request_stop("SIGINT")
 
     pair.emu.on_sync = stop_half_way
     res = node.execute()
     assert res.exit_reason == "interrupted"
-    assert 400 < len(res.records) < 600
+    # the loop ends after the cycle under way when the stop was asked for
+    assert at_request and 0 <= len(res.records) - at_request[0] <= 1
     assert pair.emu.drive.state is DriveState.SWITCH_ON_DISABLED
     assert pair.emu.drive.nmt_state is NmtState.STOPPED
 
@@ -127,7 +130,8 @@ def test_controller_heartbeat_loss_quick_stops_the_drive(
     finally:
         spy.shutdown()
     assert emu.drive.state is DriveState.QUICK_STOP_ACTIVE
-    assert lost_after_ms <= timeout_ms + 1
+    # the consumer time runs from the last heartbeat, sent at most one period before the death
+    assert timeout_ms - cfg.can.heartbeat_period_ms <= lost_after_ms <= timeout_ms + 1
     emcy = [m for m in sent if m.arbitration_id == 0x80 + cfg.can.drive_node]
     assert emcy and int.from_bytes(emcy[0].data[0:2], "little") == 0x8130
     assert emu.plant.command_permille == 0.0

@@ -5,6 +5,7 @@ from __future__ import annotations
 from collections.abc import Callable
 
 import pytest
+from helpers import config
 
 from drivers.cia301.error_codes import ErrorCode
 from sea_hil.cycle import parse_trip, trip_text
@@ -13,8 +14,6 @@ from sea_hil.runtime.emulator import EmulatorNode
 from sea_hil.runtime.session import InProcessPair
 from sea_hil.safety.watchdog import FaultReason
 from sea_hil.sim import simulate
-
-from .conftest import config
 
 
 @pytest.mark.parametrize("reason", list(FaultReason))
