@@ -15,6 +15,7 @@ from typing import TYPE_CHECKING, Any
 from sea_hil import __version__
 from sea_hil.cli_format import compare_table, metrics_table, to_json
 from sea_hil.config import Config, load_config, override, to_yaml
+from sea_hil.config_files import find_config, listing
 from sea_hil.errors import BusError, ConfigError, SafetyFault, SeaHilError, UsageError
 
 if TYPE_CHECKING:
@@ -30,11 +31,27 @@ CONTROLLERS = ("rrc", "l1rrc", "l1rrc-gc")
 
 def add_config_arg(p: argparse.ArgumentParser) -> None:
     p.add_argument(
-        "--config", metavar="FILE", action="append",
+        "--config", metavar="FILE|NAME", action="append", type=config_arg,
         help="YAML configuration (any subset of sections; the rest keeps the paper's "
-        "defaults). Repeat to merge several files in order, e.g. a plant, a controller and "
-        "a scenario from config/",
+        "defaults): a file, or a name from `sea-hil config list` (e.g. paper, "
+        "controllers/l1rrc-T5ms). Repeat to merge several in order, e.g. a plant, a "
+        "controller and a scenario",
     )
+
+
+# -- named configurations (sea_hil/config_files.py): --config NAME and `config list`
+def config_arg(text: str) -> str:
+    """argparse type of --config: a file, or a named configuration's file (usage error else)."""
+    try:
+        return str(find_config(text))
+    except ConfigError as exc:
+        raise argparse.ArgumentTypeError(str(exc)) from None
+
+
+def cmd_config_list(args: argparse.Namespace) -> int:
+    print(listing())
+    return EXIT_OK
+# -- end of named configurations
 
 
 def add_plant_args(p: argparse.ArgumentParser) -> None:
@@ -511,8 +528,11 @@ def build_parser() -> argparse.ArgumentParser:
     cp = sub.add_parser("config", help="configuration tools")
     csub = cp.add_subparsers(dest="config_command", metavar="ACTION", required=True)
     cc = csub.add_parser("check", help="validate a YAML file and print the resolved configuration")
-    cc.add_argument("file", metavar="FILE", nargs="+", help="one or more files, merged in order")
+    cc.add_argument("file", metavar="FILE|NAME", nargs="+", type=config_arg,
+                    help="one or more files or names, merged in order")
     cc.set_defaults(func=cmd_config_check)
+    cl = csub.add_parser("list", help="the named configurations, for --config NAME")
+    cl.set_defaults(func=cmd_config_list)
 
     from sea_hil.cli_report import add_report_parsers
 

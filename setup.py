@@ -1,0 +1,9 @@
+"""Packages for setuptools: the code, plus config/ shipped as ``sea_hil.configs``.
+
+The rest of the metadata is in pyproject.toml; setuptools' pyproject ``packages.find`` cannot
+add a package whose folder lives elsewhere, hence this file.
+"""
+
+from setuptools import find_packages, setup
+
+setup(packages=[*find_packages(include=["sea_hil*", "drivers*"]), "sea_hil.configs"])
