@@ -31,7 +31,7 @@ CONTROLLERS = ("rrc", "l1rrc", "l1rrc-gc")
 
 def add_config_arg(p: argparse.ArgumentParser) -> None:
     p.add_argument(
-        "--config", metavar="FILE|NAME", action="append", type=config_arg,
+        "--config", metavar="FILE|NAME", action="append",
         help="YAML configuration (any subset of sections; the rest keeps the paper's "
         "defaults): a file, or a name from `sea-hil config list` (e.g. paper, "
         "controllers/l1rrc-T5ms). Repeat to merge several in order, e.g. a plant, a "
@@ -40,12 +40,10 @@ def add_config_arg(p: argparse.ArgumentParser) -> None:
 
 
 # -- named configurations (sea_hil/config_files.py): --config NAME and `config list`
-def config_arg(text: str) -> str:
-    """argparse type of --config: a file, or a named configuration's file (usage error else)."""
-    try:
-        return str(find_config(text))
-    except ConfigError as exc:
-        raise argparse.ArgumentTypeError(str(exc)) from None
+def resolve_config_names(args: argparse.Namespace) -> None:
+    """Each --config NAME becomes its file (an existing path wins; ConfigError else)."""
+    if getattr(args, "config", None):
+        args.config = [str(find_config(c)) for c in args.config]
 
 
 def cmd_config_list(args: argparse.Namespace) -> int:
@@ -156,7 +154,7 @@ def resolve_config(args: argparse.Namespace) -> Config:
 
 
 def cmd_config_check(args: argparse.Namespace) -> int:
-    cfg = load_config(args.file)
+    cfg = load_config([find_config(f) for f in args.file])
     print(to_yaml(cfg), end="")
     return EXIT_OK
 
@@ -388,9 +386,12 @@ def write_demo_report(logs: list[Path], base: Path | None) -> None:
     if base is None or not logs:
         return
     from sea_hil.report.demo import write_demo_report as write
+    from sea_hil.report.plots import HAVE_MATPLOTLIB, PLOTS_MISSING
 
     paths = write(logs, base)
     print(f"report: {', '.join(str(p) for p in paths)}", file=sys.stderr)
+    if not HAVE_MATPLOTLIB:  # the demo still completes, with its table and report
+        print(f"sea-hil: no figure: {PLOTS_MISSING}", file=sys.stderr)
 
 
 def cmd_status(args: argparse.Namespace) -> int:
@@ -528,7 +529,7 @@ def build_parser() -> argparse.ArgumentParser:
     cp = sub.add_parser("config", help="configuration tools")
     csub = cp.add_subparsers(dest="config_command", metavar="ACTION", required=True)
     cc = csub.add_parser("check", help="validate a YAML file and print the resolved configuration")
-    cc.add_argument("file", metavar="FILE|NAME", nargs="+", type=config_arg,
+    cc.add_argument("file", metavar="FILE|NAME", nargs="+",
                     help="one or more files or names, merged in order")
     cc.set_defaults(func=cmd_config_check)
     cl = csub.add_parser("list", help="the named configurations, for --config NAME")
@@ -544,6 +545,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     parser = build_parser()
     args = parser.parse_args(argv)
     try:
+        resolve_config_names(args)
         code: int = args.func(args)
         return code
     except (ConfigError, UsageError) as exc:

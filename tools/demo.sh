@@ -11,5 +11,5 @@ venv=${SEA_HIL_VENV:-.venv}
 if [ ! -x "$venv/bin/python" ]; then
   "${PYTHON:-python3}" -m venv "$venv"
 fi
-"$venv/bin/python" -m pip install -q --disable-pip-version-check -e .
+"$venv/bin/python" -m pip install -q --disable-pip-version-check -e '.[plots]'
 exec "$venv/bin/sea-hil" demo "$@"

@@ -17,8 +17,8 @@ if [ ! -x "$venv/bin/python" ]; then
   echo "== creating venv $venv"
   "$py" -m venv "$venv"
 fi
-echo "== installing sea-hil[dev] into $venv"
-"$venv/bin/python" -m pip install -q --disable-pip-version-check -e '.[dev]'
+echo "== installing sea-hil[dev,plots] into $venv"
+"$venv/bin/python" -m pip install -q --disable-pip-version-check -e '.[dev,plots]'
 vpy=$(cd "$(dirname "$venv/bin/python")" && pwd)/python
 
 echo "== ruff"

@@ -7,7 +7,8 @@
 - ``report``: ``report_of(log)`` (the summary recomputed), ``compare(a, b)``.
 - ``replay``: ``replay(log, overrides)``, the controller and guard rebuilt and fed the logged
   observations, checked bit for bit.
-- ``plots``: ``plot_runs`` and ``plot_demo`` (matplotlib, headless); imported on use.
+- ``plots``: ``plot_runs`` and ``plot_demo`` (matplotlib, headless; the optional extra
+  ``sea-hil[plots]``); imported on use.
 - ``demo``: ``write_demo_report``, the demo's Markdown table and figure next to its logs.
 
 Errors: ``UsageError`` for a missing or unreadable file, ``ConfigError`` for a log without the

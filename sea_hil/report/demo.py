@@ -15,7 +15,7 @@ from typing import Any
 
 from sea_hil.errors import UsageError
 from sea_hil.report.log import RunLog, load_run
-from sea_hil.report.plots import plot_demo
+from sea_hil.report.plots import HAVE_MATPLOTLIB, plot_demo
 from sea_hil.report.report import report_of
 
 #: (key, header, digits) of the table's columns.
@@ -37,8 +37,8 @@ def _cell(value: Any, digits: int) -> str:
     return str(value)
 
 
-def markdown(logs: Sequence[RunLog], rows: Sequence[dict[str, Any]], figure: str) -> str:
-    """The report text: one table row per (controller, load), the figure, the logs."""
+def markdown(logs: Sequence[RunLog], rows: Sequence[dict[str, Any]], figure: str | None) -> str:
+    """The report text: one table row per (controller, load), the figure (if any), the logs."""
     first = logs[0].cfg.scenario
     lines = [
         "# sea-hil demo: RRC vs L1-RRC over the CAN stack",
@@ -57,7 +57,9 @@ def markdown(logs: Sequence[RunLog], rows: Sequence[dict[str, Any]], figure: str
         exit_ = m.get("exit", "?") + (f" ({faults[0]['reason']})" if faults else "")
         lines.append(f"| {log.cfg.controller.kind} | {log.cfg.plant.load_kg:g} | {cells} | "
                      f"{exit_} |")
-    lines += ["", f"![RRC vs L1-RRC at each load]({figure})", "", "Logs:", ""]
+    if figure is not None:
+        lines += ["", f"![RRC vs L1-RRC at each load]({figure})"]
+    lines += ["", "Logs:", ""]
     lines += [f"- `{log.path.name}`" for log in logs]
     notes = [f"- `{log.path.name}`: {n}" for log in logs for n in log.notes]
     if notes:
@@ -66,14 +68,16 @@ def markdown(logs: Sequence[RunLog], rows: Sequence[dict[str, Any]], figure: str
 
 
 def write_demo_report(logs: Sequence[Path], base: Path) -> list[Path]:
-    """Write ``<base>-report.md`` and ``<base>-report.png``; returns both paths."""
+    """Write ``<base>-report.md`` and ``<base>-report.png`` (the figure only with matplotlib,
+    see ``plots.HAVE_MATPLOTLIB``); returns the paths written."""
     runs = [load_run(p) for p in logs]
     rows = [report_of(r) for r in runs]
     md_path = base.with_name(f"{base.stem}-report.md")
     png_path = base.with_name(f"{base.stem}-report.png")
-    plot_demo(runs, png_path)
+    figures = [plot_demo(runs, png_path)] if HAVE_MATPLOTLIB else []
     try:
-        md_path.write_text(markdown(runs, rows, png_path.name), encoding="utf-8")
+        md_path.write_text(markdown(runs, rows, figures[0].name if figures else None),
+                           encoding="utf-8")
     except OSError as exc:
         raise UsageError(f"{md_path}: cannot write the report: {exc.strerror or exc}") from None
-    return [md_path, png_path]
+    return [md_path, *figures]

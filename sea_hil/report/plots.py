@@ -6,6 +6,9 @@ spring torque, and a histogram of the loop timing.
 ``plot_demo``: the demo's comparison, the step response and current of every controller at
 each load.
 
+matplotlib is optional (the extra ``sea-hil[plots]``): without it ``HAVE_MATPLOTLIB`` is
+False and every plot raises ``UsageError(PLOTS_MISSING)``, a one-line message (CLI exit 2).
+
 Raises ``UsageError`` when the PNG cannot be written.
 """
 
@@ -19,14 +22,23 @@ from typing import Any
 from sea_hil.errors import UsageError
 from sea_hil.report.log import RunLog
 
+try:
+    from matplotlib.backends.backend_agg import FigureCanvasAgg
+    from matplotlib.figure import Figure
+
+    HAVE_MATPLOTLIB = True
+except ImportError:  # the optional extra sea-hil[plots]
+    HAVE_MATPLOTLIB = False
+
+PLOTS_MISSING = "plots need matplotlib: pip install 'sea-hil[plots]'"
+
 COLORS = ("tab:blue", "tab:orange", "tab:green", "tab:red", "tab:purple")
 DEG = 180.0 / math.pi
 
 
 def _figure(width: float, height: float) -> Any:
-    from matplotlib.backends.backend_agg import FigureCanvasAgg
-    from matplotlib.figure import Figure
-
+    if not HAVE_MATPLOTLIB:
+        raise UsageError(PLOTS_MISSING)
     fig = Figure(figsize=(width, height), dpi=110, layout="constrained")
     FigureCanvasAgg(fig)
     return fig
