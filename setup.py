@@ -4,6 +4,7 @@ The rest of the metadata is in pyproject.toml; setuptools' pyproject ``packages.
 add a package whose folder lives elsewhere, hence this file.
 """
 
-from setuptools import find_packages, setup
+from setuptools import find_namespace_packages, setup
 
-setup(packages=[*find_packages(include=["sea_hil*", "drivers*"]), "sea_hil.configs"])
+code = find_namespace_packages(include=["sea_hil*", "drivers*"], exclude=["*__pycache__"])
+setup(packages=[*code, "sea_hil.configs"])

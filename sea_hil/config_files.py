@@ -18,7 +18,7 @@ from pathlib import Path
 
 from sea_hil.errors import ConfigError
 
-PACKAGE = "sea_hil.configs"
+PACKAGE_DIR = "configs"  # config/ is installed as the package data sea_hil/configs/
 SUFFIX = ".yaml"
 TOP_PREFIX = "sea-"  # config/sea-paper.yaml is named "paper"
 SENTENCE_END = re.compile(r"(?<=\.)\s+(?=[A-Z])")
@@ -29,13 +29,10 @@ def config_dir() -> Path:
     checkout = Path(__file__).resolve().parent.parent
     if (checkout / "pyproject.toml").is_file() and (checkout / "config").is_dir():
         return checkout / "config"
-    try:
-        root = resources.files(PACKAGE)
-    except ModuleNotFoundError:
-        raise ConfigError("the named configurations are not installed (sea_hil.configs is "
-                          "missing); pass a YAML file to --config") from None
-    if not isinstance(root, Path):  # a wheel installs files; a zipped install has no paths
-        raise ConfigError(f"the named configurations are not files ({root}); pass a YAML file")
+    root = resources.files("sea_hil") / PACKAGE_DIR  # the wheel's sea_hil/configs/
+    if not isinstance(root, Path) or not root.is_dir():  # a zipped install has no paths
+        raise ConfigError(f"the named configurations are not installed ({root}); pass a YAML "
+                          "file to --config")
     return root
 
 
