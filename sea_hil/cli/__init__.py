@@ -42,6 +42,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     parser = build_parser()
     args = parser.parse_args(argv)
     try:
+        config.resolve_config_names(args)
         code: int = args.func(args)
         return code
     except (ConfigError, UsageError) as exc:

@@ -6,11 +6,15 @@ spring torque, and a histogram of the loop timing.
 ``plot_demo``: the demo's comparison, the step response and current of every controller at
 each load.
 
+matplotlib is optional (the extra ``sea-hil[plots]``): without it ``have_matplotlib()`` is
+False and every plot raises ``UsageError(PLOTS_MISSING)``, a one-line message (CLI exit 2).
+
 Raises ``UsageError`` when the PNG cannot be written.
 """
 
 from __future__ import annotations
 
+import functools
 import math
 from collections.abc import Sequence
 from pathlib import Path
@@ -19,16 +23,37 @@ from typing import Any
 from sea_hil.errors import UsageError
 from sea_hil.report.log import RunLog
 
+
+@functools.cache
+def _matplotlib() -> tuple[Any, Any] | None:
+    """(Figure, FigureCanvasAgg), imported on first use (not at CLI start-up: ~0.5 s), or None
+    without the optional extra sea-hil[plots]."""
+    try:
+        from matplotlib.backends.backend_agg import FigureCanvasAgg
+        from matplotlib.figure import Figure
+    except ImportError:
+        return None
+    return Figure, FigureCanvasAgg
+
+
+def have_matplotlib() -> bool:
+    """True when plots can be drawn (matplotlib is installed)."""
+    return _matplotlib() is not None
+
+
+PLOTS_MISSING = "plots need matplotlib: pip install 'sea-hil[plots]'"
+
 COLORS = ("tab:blue", "tab:orange", "tab:green", "tab:red", "tab:purple")
 DEG = 180.0 / math.pi
 
 
 def _figure(width: float, height: float) -> Any:
-    from matplotlib.backends.backend_agg import FigureCanvasAgg
-    from matplotlib.figure import Figure
-
-    fig = Figure(figsize=(width, height), dpi=110, layout="constrained")
-    FigureCanvasAgg(fig)
+    mpl = _matplotlib()
+    if mpl is None:
+        raise UsageError(PLOTS_MISSING)
+    figure, canvas = mpl
+    fig = figure(figsize=(width, height), dpi=110, layout="constrained")
+    canvas(fig)
     return fig
 
 
