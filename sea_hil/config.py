@@ -2,9 +2,10 @@
 
 A file may hold any subset of the top-level sections (``plant``, ``encoders``, ``controller``,
 ``safety``, ``scenario``, ``can``, ``bus``); what it leaves out keeps the defaults, which are the
-paper's Table 1 and the bench defaults of DESIGN.md. Unknown keys, wrong types and
-out-of-range values raise :class:`~sea_hil.errors.ConfigError` naming the file and the key
-path, e.g. ``config/x.yaml: plant.motor_inertia_kg_m2: must be > 0, got -0.3``.
+paper's Table 1 and the bench defaults of ARCHITECTURE.md ("CAN object map"). Unknown
+keys, wrong types and out-of-range values raise :class:`~sea_hil.errors.ConfigError`
+naming the file and the key path, e.g. ``config/x.yaml: plant.motor_inertia_kg_m2: must be > 0, got
+-0.3``.
 """
 
 from __future__ import annotations
@@ -182,7 +183,7 @@ class ScenarioConfig:
 
 @dataclass(frozen=True)
 class CanConfig:
-    """CANopen node ids and timing (DESIGN.md defaults)."""
+    """CANopen node ids and timing (defaults: ARCHITECTURE.md, "CAN object map")."""
 
     drive_node: int = _f(1, lo=1, hi=127)
     encoder_node: int = _f(2, lo=1, hi=127)

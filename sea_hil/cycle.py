@@ -12,7 +12,7 @@ from typing import Any
 
 from sea_hil.control.base import Controller
 from sea_hil.safety.guard import Guard, Health, SafeCommand
-from sea_hil.safety.watchdog import FaultReason
+from sea_hil.safety.watchdog import TripReason
 from sea_hil.signals import Estimates, Observation
 from sea_hil.trajectory import Reference
 
@@ -20,23 +20,23 @@ HEALTHY = Health()
 TRIP_PREFIX = "safety fault: "
 
 
-def trip_text(reason: FaultReason, detail: str) -> str:
+def trip_text(reason: TripReason, detail: str) -> str:
     """The one wording of a trip, in every log (events, ``fault_reason``, the run's events):
     ``safety fault: <reason>: <detail>``, e.g. ``safety fault: drive fault: OVER_CURRENT``."""
     return f"{TRIP_PREFIX}{reason.value}: {detail}"
 
 
-def parse_trip(text: str) -> tuple[FaultReason, str] | None:
+def parse_trip(text: str) -> tuple[TripReason, str] | None:
     """``trip_text`` read back (also the ``<name>: <detail>`` of older logs); None: not a trip."""
     if text.startswith(TRIP_PREFIX):
         value, _, detail = text[len(TRIP_PREFIX):].partition(": ")
         try:
-            return FaultReason(value), detail
+            return TripReason(value), detail
         except ValueError:
             return None
     name, _, detail = text.partition(": ")
     try:
-        return FaultReason[name.upper()], detail
+        return TripReason[name.upper()], detail
     except KeyError:
         return None
 

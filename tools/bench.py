@@ -137,8 +137,8 @@ def measure(r: dict[str, Any], args: argparse.Namespace, prof_dir: Path | None) 
             "offline simulator (L1-RRC), under `simulate`": top_functions(sim_raw, "simulate"),
             "lockstep controller process, under `ControllerNode.run`": top_functions(
                 prof_dir / "lockstep-controller.txt", "ControllerNode.run"),
-            "lockstep emulator process, under `EmulatorNode.serve`": top_functions(
-                prof_dir / "lockstep-emulator.txt", "EmulatorNode.serve"),
+            "lockstep emulator process, under `PlantEmulator.serve`": top_functions(
+                prof_dir / "lockstep-emulator.txt", "PlantEmulator.serve"),
         }  # fmt: skip
         log(f"profiles (py-spy raw) in {prof_dir}")
 

@@ -29,7 +29,7 @@ from sea_hil.record.reader import LogReader
 from sea_hil.record.recorder import Recorder
 from sea_hil.runtime.clock import SteppedClocks
 from sea_hil.runtime.controller import RunOptions, RunResult
-from sea_hil.runtime.emulator import EmulatorNode
+from sea_hil.runtime.emulator import PlantEmulator
 from sea_hil.runtime.session import in_process_pair
 from sea_hil.sim import simulate
 
@@ -40,7 +40,7 @@ class MatrixCase:
 
     name: str
     spec: str  # the fault spec ("" for the baseline)
-    expect: str  # "completed" (recovered or tolerated) or a FaultReason name (latched)
+    expect: str  # "completed" (recovered or tolerated) or a TripReason name (latched)
     bound: str  # the bound, in words
     max_cycles: int | None = None  # latched: at most this many cycles after the onset
     overrides: tuple[tuple[str, float | str | bool], ...] = ()  # config keys for this case
@@ -147,7 +147,7 @@ MATRIX: tuple[MatrixCase, ...] = (
 class CaseResult:
     case: MatrixCase
     exit_reason: str
-    reason: str | None  # the latched FaultReason name, None when none
+    reason: str | None  # the latched TripReason name, None when none
     detail: str
     cycles: int
     onset_cycle: int | None
@@ -216,8 +216,8 @@ def _run_pair(cfg: Config, channel: str, log_path: str | None) -> tuple[RunResul
     recorder = Recorder(log_path, overwrite=True) if log_path else None
     contact: list[float] = []
 
-    def watch_contact(emu: EmulatorNode) -> None:
-        def on_sync(e: EmulatorNode) -> None:
+    def watch_contact(emu: PlantEmulator) -> None:
+        def on_sync(e: PlantEmulator) -> None:
             if e.running:
                 contact.append(e.plant.contact_torque_nm())
 

@@ -3,11 +3,11 @@
 Frames in, frames out: every public method takes ``t_ns`` and returns the frames the device
 sends in response, so a lockstep run is deterministic and the caller does all bus I/O.
 
-- :meth:`EmulatedNode.boot` powers the node up: boot-up message, NMT pre-operational.
-- :meth:`EmulatedNode.receive` handles NMT, SYNC, RPDOs, SDO requests and the heartbeats
+- :meth:`DeviceNode.boot` powers the node up: boot-up message, NMT pre-operational.
+- :meth:`DeviceNode.receive` handles NMT, SYNC, RPDOs, SDO requests and the heartbeats
   of the nodes it consumes (0x1016).
-- :meth:`EmulatedNode.tick` produces the heartbeat (0x1017) and detects consumer timeouts.
-- :meth:`EmulatedNode.inject_fault` raises an error (EMCY) for fault-injection tests.
+- :meth:`DeviceNode.tick` produces the heartbeat (0x1017) and detects consumer timeouts.
+- :meth:`DeviceNode.inject_fault` raises an error (EMCY) for fault-injection tests.
 
 PDOs are fixed: the EDS mapping is the only one accepted (rules in :mod:`pdo_config`). PDOs
 are sent and accepted only in NMT operational. A profile subclass fills the hooks
@@ -51,7 +51,7 @@ CONSUMER_HEARTBEAT = 0x1016
 PRODUCER_HEARTBEAT = 0x1017
 
 
-class EmulatedNode(ABC):
+class DeviceNode(ABC):
     """Device side of one CANopen node, built from its object dictionary (EDS)."""
 
     def __init__(self, node_id: int, od: ObjectDictionary) -> None:

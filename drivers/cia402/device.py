@@ -18,7 +18,7 @@ from __future__ import annotations
 
 from typing import Protocol
 
-from drivers.cia301.device_node import EmulatedNode
+from drivers.cia301.device_node import DeviceNode
 from drivers.cia301.error_codes import ErrorCode
 from drivers.cia301.integers import saturate_i16, saturate_i32, wrap_i32
 from drivers.cia301.nmt import NmtState
@@ -58,7 +58,7 @@ class DrivePlant(Protocol):
     def set_target_torque_permille(self, permille: float) -> None: ...  # limited command
 
 
-class EmulatedDrive(EmulatedNode):
+class EmulatedDrive(DeviceNode):
     """The SEA drive as a CiA 402 device on the bus (frames in, frames out)."""
 
     def __init__(

@@ -9,7 +9,7 @@ from __future__ import annotations
 
 from typing import Protocol
 
-from drivers.cia301.device_node import EmulatedNode
+from drivers.cia301.device_node import DeviceNode
 from drivers.cia301.integers import saturate_i32, wrap_i32
 from drivers.cia301.object_store import Value
 from drivers.cia406.objects import DEFAULT_INCREMENTS_PER_REV, DEFAULT_NODE_ID, Obj, load_od
@@ -24,7 +24,7 @@ class EncoderPlant(Protocol):
     def link_velocity_rad_s(self) -> float: ...  # q̇, rad/s
 
 
-class EmulatedEncoder(EmulatedNode):
+class EmulatedEncoder(DeviceNode):
     """The SEA link encoder as a CiA 406 device on the bus (frames in, frames out)."""
 
     def __init__(

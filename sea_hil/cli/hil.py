@@ -27,7 +27,7 @@ from sea_hil.cli.output import fmt_us, metrics_table, to_json
 from sea_hil.runtime.bus import open_bus
 from sea_hil.runtime.clock import clocks_for, try_realtime
 from sea_hil.runtime.controller import RunOptions
-from sea_hil.runtime.emulator import EmulatorNode
+from sea_hil.runtime.emulator import PlantEmulator
 from sea_hil.runtime.inject.device_filter import device_injector
 from sea_hil.runtime.session import (
     controller_node,
@@ -90,7 +90,7 @@ def cmd_emulate(args: argparse.Namespace) -> int:
     stop: list[str] = []
     try:
         injector = device_injector(cfg)
-        emu = EmulatorNode(cfg, bus, lockstep=args.lockstep, device_filter=injector)
+        emu = PlantEmulator(cfg, bus, lockstep=args.lockstep, device_filter=injector)
         emu.boot()
         mode = "lockstep" if args.lockstep else "real time"
         if not args.lockstep and not args.no_rt:

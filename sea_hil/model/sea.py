@@ -4,11 +4,12 @@
     J_m·θ̈ = K_t·i − f_m·θ̇ − τ_c·tanh(θ̇/ε) − K_f(θ − q)
     di/dt  = ω_c·(i_cmd − i)
 
-Load model (a choice, see DESIGN.md): gravity G(q) = G0·(m/m0)·sin q with q measured from
-hanging down, and the link inertia J_a scales the same way, J_a = J_a0·(m/m0); with Table 1 the
-alternative J_a = J0 + m·l² would need a negative J0. The wall is one-sided at q0: it pushes back
-with K_e·(q − q0) + D_e·q̇ (never pulling) while q > q0 when approached from below, and the
-mirror image when the link starts above q0. Currents are in ‰ of rated, K_t in N·m/‰.
+Load model (a choice, see ARCHITECTURE.md, "Load model"): gravity G(q) = G0·(m/m0)·sin q with
+q measured from hanging down, and the link inertia J_a scales the same way,
+J_a = J_a0·(m/m0); with Table 1 the alternative J_a = J0 + m·l² would need a negative J0. The wall
+is one-sided at q0: it pushes back with K_e·(q − q0) + D_e·q̇ (never pulling) while q > q0 when
+approached from below, and the mirror image when the link starts above q0. Currents are in ‰ of
+rated, K_t in N·m/‰.
 
 Integration: classic RK4 with ``substeps`` per control period (≥ 10 kHz by default); the
 current command is held over the period (zero-order hold).

@@ -32,17 +32,17 @@ from sea_hil.cycle import parse_trip
 from sea_hil.errors import ConfigError, UsageError
 from sea_hil.report.log import REPLAY_FIELDS, STATE_TOPIC, RunLog
 from sea_hil.safety.guard import Health
-from sea_hil.safety.watchdog import FaultReason
+from sea_hil.safety.watchdog import TripReason
 from sea_hil.trajectory import Reference, reference
 
 #: Faults the watchdog's own checks produce; every other reason comes from outside it.
 WATCHDOG_REASONS = frozenset({
-    FaultReason.STALE_FEEDBACK,
-    FaultReason.OVERRUN_STREAK,
-    FaultReason.INVALID_FEEDBACK,
-    FaultReason.DEFLECTION_LIMIT,
-    FaultReason.LINK_POSITION_LIMIT,
-    FaultReason.LINK_SPEED_LIMIT,
+    TripReason.STALE_FEEDBACK,
+    TripReason.OVERRUN_STREAK,
+    TripReason.INVALID_FEEDBACK,
+    TripReason.DEFLECTION_LIMIT,
+    TripReason.LINK_POSITION_LIMIT,
+    TripReason.LINK_SPEED_LIMIT,
 })
 #: Compared every cycle, in this order (the first that differs is reported): the reference
 #: the controller got, its command, what the guard made of it.
@@ -133,7 +133,7 @@ def _same(logged: Any, replayed: Any) -> bool:
     return struct.pack("<d", float(logged)) == struct.pack("<d", float(replayed))
 
 
-def _external_fault(log: RunLog) -> tuple[int, FaultReason, str] | None:
+def _external_fault(log: RunLog) -> tuple[int, TripReason, str] | None:
     """(cycle, reason, detail) of a logged fault that came from outside the watchdog."""
     for s in log.states:
         text = s.get("fault_reason")

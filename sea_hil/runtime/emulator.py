@@ -34,7 +34,7 @@ POWERED = (DriveState.OPERATION_ENABLED, DriveState.QUICK_STOP_ACTIVE)
 class DeviceFilter(Protocol):
     """Device-side fault injection (``sea_hil.runtime.inject.device_filter``)."""
 
-    def on_sync(self, node: EmulatorNode) -> None:
+    def on_sync(self, node: PlantEmulator) -> None:
         """Called after every SYNC, before the ``on_sync`` hook."""
 
     def filter(self, frames: list[can.Message]) -> list[can.Message]:
@@ -50,7 +50,7 @@ class EmulatorStats:
     send_errors: int = 0
 
 
-class EmulatorNode:
+class PlantEmulator:
     """Owns the plant and both devices; the caller owns the bus loop (or calls ``serve``)."""
 
     def __init__(
@@ -83,7 +83,7 @@ class EmulatorNode:
         self.running = False  # the plant integrates (brake released)
         self._t0_ns = 0
         self._epoch_offset_ns = time.time_ns() - time.monotonic_ns()  # epoch − monotonic
-        self.on_sync: Callable[[EmulatorNode], None] | None = None  # hook, after every SYNC
+        self.on_sync: Callable[[PlantEmulator], None] | None = None  # hook, after every SYNC
         self.device_filter = device_filter  # what really goes on the bus (fault injection)
 
     # --- life cycle ---------------------------------------------------------------------------

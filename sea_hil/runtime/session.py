@@ -23,7 +23,7 @@ from sea_hil.record.recorder import NullRecorder, Recorder, RecordSink
 from sea_hil.runtime.bus import BusSpec
 from sea_hil.runtime.clock import Clocks, VirtualClocks
 from sea_hil.runtime.controller import ControllerNode, RunOptions, RunResult
-from sea_hil.runtime.emulator import EmulatorNode
+from sea_hil.runtime.emulator import PlantEmulator
 from sea_hil.runtime.inject.device_filter import device_injector
 from sea_hil.runtime.inject.host_bus import wrap_host_bus
 from sea_hil.sim import SimResult
@@ -167,7 +167,7 @@ class InProcessPair:
     """A controller and the plant emulator on one ``virtual`` channel, in one thread."""
 
     node: ControllerNode
-    emu: EmulatorNode
+    emu: PlantEmulator
     clocks: Clocks
     channel: str  # the virtual channel (a third bus on it sees every frame)
     ctrl_bus: can.BusABC  # as opened (before ``wrap_bus``)
@@ -184,8 +184,8 @@ def in_process_pair(
     *,
     clocks: Clocks | None = None,
     options: RunOptions | None = None,
-    idle: Callable[[EmulatorNode], object] | None = None,
-    on_emulator: Callable[[EmulatorNode], None] | None = None,
+    idle: Callable[[PlantEmulator], object] | None = None,
+    on_emulator: Callable[[PlantEmulator], None] | None = None,
     wrap_bus: Callable[[can.BusABC], can.BusABC] | None = None,
 ) -> InProcessPair:
     """Controller and emulator in one process on a ``virtual`` bus, lockstep, one thread.
@@ -202,7 +202,7 @@ def in_process_pair(
     ctrl_bus = can.Bus(interface="virtual", channel=channel, receive_own_messages=False)
     emu_bus = can.Bus(interface="virtual", channel=channel, receive_own_messages=False)
     try:
-        emu = EmulatorNode(
+        emu = PlantEmulator(
             cfg, emu_bus, lockstep=True, wall_ns=clocks.supervision_ns,
             device_filter=device_injector(cfg),
         )
@@ -225,8 +225,8 @@ def run_in_process(
     channel: str,
     *,
     recorder: RecordSink | None = None,
-    on_emulator: Callable[[EmulatorNode], None] | None = None,
-) -> tuple[RunResult, EmulatorNode]:
+    on_emulator: Callable[[PlantEmulator], None] | None = None,
+) -> tuple[RunResult, PlantEmulator]:
     """``in_process_pair`` run once (``execute``; SIGINT/SIGTERM stop it). A ``recorder``
     also gets the closing ``sea_hil.outcome`` record; the caller closes it."""
     pair = in_process_pair(cfg, channel, options=RunOptions(recorder=recorder),

@@ -2,15 +2,15 @@
 
 from sea_hil.safety.guard import Guard, Health, SafeCommand, SafetyStatus
 from sea_hil.safety.limiter import CurrentLimiter, LimitedCurrent
-from sea_hil.safety.watchdog import FaultReason, Watchdog
+from sea_hil.safety.watchdog import TripReason, Watchdog
 
 __all__ = [
     "CurrentLimiter",
-    "FaultReason",
     "Guard",
     "Health",
     "LimitedCurrent",
     "SafeCommand",
     "SafetyStatus",
+    "TripReason",
     "Watchdog",
 ]

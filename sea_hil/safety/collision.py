@@ -1,10 +1,10 @@
 """Collision detection and reaction on the link side (stdlib only).
 
 Why: with integral action (C(0) = 1) the L1 loop reads a wall's push as a disturbance to
-cancel and pushes ever harder; against a stiff wall it goes unstable (DESIGN.md). Clamping
-its reference is not enough: each bounce against the wall feeds σ̂ and winds the adaptive
-law up again. So on contact the adaptive law is switched off for the rest of the run and RRC
-(no integral action; static stiffness K_f/5 against a wall) drives the motor towards a
+cancel and pushes ever harder; against a stiff wall it goes unstable (ARCHITECTURE.md,
+"Walls"). Clamping its reference is not enough: each bounce against the wall feeds σ̂ and
+winds the adaptive law up again. So on contact the adaptive law is switched off for the rest of the
+run and RRC (no integral action; static stiffness K_f/5 against a wall) drives the motor towards a
 reference clamped at the contact; the current is bounded.
 
 Detector: τ̂, the external link-side torque, in the sense of the paper's τ_dis

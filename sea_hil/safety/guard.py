@@ -12,7 +12,7 @@ from dataclasses import dataclass
 
 from sea_hil.safety.collision import CollisionMonitor, CollisionStatus
 from sea_hil.safety.limiter import CurrentLimiter, LimitedCurrent
-from sea_hil.safety.watchdog import FaultReason, Trip, Watchdog
+from sea_hil.safety.watchdog import Trip, TripReason, Watchdog
 from sea_hil.signals import Estimates, Observation, TorqueRequest
 
 
@@ -33,7 +33,7 @@ class Health:
 
 @dataclass(frozen=True, slots=True)
 class SafetyStatus:
-    reason: FaultReason | None  # None: healthy
+    reason: TripReason | None  # None: healthy
     detail: str
     limiter: LimitedCurrent
     collision: CollisionStatus | None = None  # None: no collision monitor
@@ -110,13 +110,13 @@ class Guard:
             self._prev_t_ns = obs.t_ns
         wd = self.watchdog
         if health.drive_fault is not None:
-            wd.latch(FaultReason.DRIVE_FAULT, health.drive_fault, obs.t_ns)
+            wd.latch(TripReason.DRIVE_FAULT, health.drive_fault, obs.t_ns)
         if health.drive_heartbeat_lost:
-            wd.latch(FaultReason.DRIVE_HEARTBEAT_LOST, "no heartbeat from the drive", obs.t_ns)
+            wd.latch(TripReason.DRIVE_HEARTBEAT_LOST, "no heartbeat from the drive", obs.t_ns)
         if health.encoder_heartbeat_lost:
-            wd.latch(FaultReason.ENCODER_HEARTBEAT_LOST, "no heartbeat from the encoder", obs.t_ns)
+            wd.latch(TripReason.ENCODER_HEARTBEAT_LOST, "no heartbeat from the encoder", obs.t_ns)
         if health.bus_error is not None:
-            wd.latch(FaultReason.BUS_ERROR, health.bus_error, obs.t_ns)
+            wd.latch(TripReason.BUS_ERROR, health.bus_error, obs.t_ns)
         fresh = health.fresh and obs.fresh
         coll: CollisionStatus | None = None
         cap: float | None = None
@@ -126,7 +126,7 @@ class Guard:
                 obs.q_rad, obs.theta_rad, estimates.dq_rad_s, estimates.sigma2[1], fresh
             )
             if coll.in_contact and coll.event is not None and mon.p.stop:
-                wd.latch(FaultReason.COLLISION, coll.event, obs.t_ns)
+                wd.latch(TripReason.COLLISION, coll.event, obs.t_ns)
             cap = mon.current_cap_permille
         request_nm = cmd.torque_nm
         if mon is not None and estimates is not None and mon.compliant:

@@ -11,7 +11,7 @@ import math
 from dataclasses import dataclass
 
 
-class FaultReason(enum.Enum):
+class TripReason(enum.Enum):
     STALE_FEEDBACK = "stale feedback"
     DRIVE_HEARTBEAT_LOST = "drive heartbeat lost"
     ENCODER_HEARTBEAT_LOST = "encoder heartbeat lost"
@@ -43,7 +43,7 @@ class WatchdogLimits:
 
 @dataclass(frozen=True, slots=True)
 class Trip:
-    reason: FaultReason
+    reason: TripReason
     detail: str  # human-readable specifics, e.g. the EMCY name or the measured value
     t_ns: int
 
@@ -64,12 +64,12 @@ class Watchdog:
         self._overruns = 0
         self._frozen = _FrozenCheck(), _FrozenCheck()
 
-    def _latch(self, reason: FaultReason, detail: str, t_ns: int) -> Trip:
+    def _latch(self, reason: TripReason, detail: str, t_ns: int) -> Trip:
         if self.trip is None:
             self.trip = Trip(reason, detail, t_ns)
         return self.trip
 
-    def latch(self, reason: FaultReason, detail: str, t_ns: int) -> Trip:
+    def latch(self, reason: TripReason, detail: str, t_ns: int) -> Trip:
         """Latch a fault found elsewhere (operator stop, bus error); keeps the first one."""
         return self._latch(reason, detail, t_ns)
 
@@ -95,19 +95,19 @@ class Watchdog:
             self._stale = 0 if fresh else self._stale + 1
         if self._stale >= lim.stale_feedback_cycles:
             return self._latch(
-                FaultReason.STALE_FEEDBACK, f"no feedback for {self._stale} cycles", t_ns
+                TripReason.STALE_FEEDBACK, f"no feedback for {self._stale} cycles", t_ns
             )
         self._overruns = self._overruns + 1 if overrun else 0
         if self._overruns >= lim.overrun_streak_cycles:
             return self._latch(
-                FaultReason.OVERRUN_STREAK, f"{self._overruns} deadlines missed in a row", t_ns
+                TripReason.OVERRUN_STREAK, f"{self._overruns} deadlines missed in a row", t_ns
             )
         if not (math.isfinite(q_rad) and math.isfinite(theta_rad)):
-            return self._latch(FaultReason.INVALID_FEEDBACK, "non-finite position", t_ns)
+            return self._latch(TripReason.INVALID_FEEDBACK, "non-finite position", t_ns)
         defl = theta_rad - q_rad
         if abs(defl) > lim.max_deflection_rad:
             return self._latch(
-                FaultReason.DEFLECTION_LIMIT, f"|θ − q| = {math.degrees(abs(defl)):.1f}°", t_ns
+                TripReason.DEFLECTION_LIMIT, f"|θ − q| = {math.degrees(abs(defl)):.1f}°", t_ns
             )
         if fresh:
             link, motor = self._frozen
@@ -118,18 +118,18 @@ class Watchdog:
                 travel = check.update(own, other)
                 if check.same >= lim.frozen_cycles and travel >= lim.frozen_travel_rad:
                     return self._latch(
-                        FaultReason.FEEDBACK_FROZEN,
+                        TripReason.FEEDBACK_FROZEN,
                         f"{name} unchanged for {check.same} cycles while the other side moved "
                         f"{math.degrees(travel):.1f}°",
                         t_ns,
                     )
         if not lim.link_min_rad <= q_rad <= lim.link_max_rad:
             return self._latch(
-                FaultReason.LINK_POSITION_LIMIT, f"q = {math.degrees(q_rad):.1f}°", t_ns
+                TripReason.LINK_POSITION_LIMIT, f"q = {math.degrees(q_rad):.1f}°", t_ns
             )
         if not abs(link_speed_rad_s) <= lim.max_link_speed_rad_s:
             return self._latch(
-                FaultReason.LINK_SPEED_LIMIT,
+                TripReason.LINK_SPEED_LIMIT,
                 f"|q̇| = {math.degrees(abs(link_speed_rad_s)):.0f}°/s",
                 t_ns,
             )

@@ -10,7 +10,8 @@ def frame_bits(dlc: int) -> int:
     """Worst-case bits on the wire of a classic base-format frame with ``dlc`` data bytes.
 
     44 bits of frame + 8·dlc of data, plus bit stuffing over the 34 + 8·dlc stuffable bits,
-    plus 3 bits of interframe space: 50 for a SYNC, 135 for 8 bytes (DESIGN.md: ~50 and ~130).
+    plus 3 bits of interframe space: 50 for a SYNC, 135 for 8 bytes (ARCHITECTURE.md, "CAN
+    object map", bus load).
     """
     return 47 + 8 * dlc + (34 + 8 * dlc - 1) // 4
 

@@ -10,7 +10,7 @@ from dataclasses import dataclass, field
 import can
 
 from drivers.cia301.bus_io import drain, send_all
-from drivers.cia301.device_node import EmulatedNode
+from drivers.cia301.device_node import DeviceNode
 from drivers.cia301.heartbeat import HeartbeatProducer
 from drivers.cia301.host_node import HostNode
 from drivers.cia301.sync import make_sync
@@ -55,7 +55,7 @@ class FakeEncoderPlant:
         return self.q_dot_rad_s
 
 
-def respond(devices: Sequence[EmulatedNode], msg: can.Message, t_ns: int) -> list[can.Message]:
+def respond(devices: Sequence[DeviceNode], msg: can.Message, t_ns: int) -> list[can.Message]:
     """Every device's answer to one frame."""
     out: list[can.Message] = []
     for device in devices:
@@ -70,7 +70,7 @@ class Lockstep:
         self,
         host_bus: can.BusABC,
         device_bus: can.BusABC,
-        devices: Sequence[EmulatedNode],
+        devices: Sequence[DeviceNode],
         hosts: Sequence[HostNode],
         period_ns: int = MS,
     ) -> None:
@@ -157,7 +157,7 @@ class Lockstep:
 class ThreadedPump:
     """Serves emulated devices from a thread in real time (for canopen's blocking master)."""
 
-    def __init__(self, bus: can.BusABC, devices: Sequence[EmulatedNode]) -> None:
+    def __init__(self, bus: can.BusABC, devices: Sequence[DeviceNode]) -> None:
         self.bus = bus
         self.devices = devices
         self.lock = threading.Lock()

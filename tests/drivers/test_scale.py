@@ -11,7 +11,7 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from drivers.cia301 import NmtCommand, make_nmt, make_sync
-from drivers.cia301.device_node import EmulatedNode
+from drivers.cia301.device_node import DeviceNode
 from drivers.cia301.host_node import HostNode
 from drivers.cia402 import DriveHost, EmulatedDrive
 from drivers.cia406 import EmulatedEncoder, EncoderHost
@@ -32,12 +32,12 @@ def test_scale_factors_are_the_reference_expressions() -> None:
         PositionScale(0)
 
 
-def encoder_pair(q_rad: float, n: int) -> tuple[EmulatedNode, HostNode, int]:
+def encoder_pair(q_rad: float, n: int) -> tuple[DeviceNode, HostNode, int]:
     device = EmulatedEncoder(FakeEncoderPlant(q_rad=q_rad), increments_per_rev=n)
     return device, EncoderHost(increments_per_rev=n), 2  # node 2
 
 
-def drive_pair(theta_rad: float, n: int) -> tuple[EmulatedNode, HostNode, int]:
+def drive_pair(theta_rad: float, n: int) -> tuple[DeviceNode, HostNode, int]:
     device = EmulatedDrive(FakeDrivePlant(theta_rad=theta_rad), increments_per_rev=n)
     return device, DriveHost(increments_per_rev=n), 1  # node 1
 
@@ -46,7 +46,7 @@ def drive_pair(theta_rad: float, n: int) -> tuple[EmulatedNode, HostNode, int]:
 @settings(max_examples=200, deadline=None)
 @given(angle_rad=ANGLES, n=RESOLUTIONS)
 def test_device_host_and_sim_agree_bit_for_bit(
-    pair: Callable[[float, int], tuple[EmulatedNode, HostNode, int]], angle_rad: float, n: int
+    pair: Callable[[float, int], tuple[DeviceNode, HostNode, int]], angle_rad: float, n: int
 ) -> None:
     device, host, node_id = pair(angle_rad, n)
     device.boot(0)

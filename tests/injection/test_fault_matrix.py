@@ -8,7 +8,7 @@ from pathlib import Path
 
 import pytest
 
-from sea_hil.safety.watchdog import FaultReason
+from sea_hil.safety.watchdog import TripReason
 from tools.fault_matrix import MATRIX, MatrixCase, run_case
 
 
@@ -26,7 +26,7 @@ def test_fault_ends_in_its_expected_state(case: MatrixCase, tmp_path: Path) -> N
         assert r.exit_reason == "completed" and r.cycles == 1000
         assert not any(e.startswith("safety fault") for e in r.log_events)
     else:
-        reason = FaultReason[case.expect]
+        reason = TripReason[case.expect]
         assert any(e.startswith(f"safety fault: {reason.value}") for e in r.log_events)
         # after the latch: zero current and quick stop on every cycle
         k = r.latched_cycle

@@ -15,7 +15,7 @@ from helpers import config
 from sea_hil.cli.output import to_json
 from sea_hil.config import Config
 from sea_hil.runtime.controller import RunResult
-from sea_hil.runtime.emulator import EmulatorNode
+from sea_hil.runtime.emulator import PlantEmulator
 from sea_hil.runtime.session import open_recorder, run_in_process, run_summary
 
 _channels = itertools.count()
@@ -29,7 +29,7 @@ class LoggedRun:
 
 
 def logged_run(
-    path: Path, cfg: Config, on_emulator: Callable[[EmulatorNode], None] | None = None
+    path: Path, cfg: Config, on_emulator: Callable[[PlantEmulator], None] | None = None
 ) -> LoggedRun:
     """A lockstep run over the CAN stack, logged as `sea-hil run --out path` logs it."""
     sink = open_recorder(path, cfg, ["sea-hil", "run", "--out", str(path)], None)

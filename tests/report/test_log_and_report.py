@@ -20,7 +20,7 @@ from sea_hil.report.log import load_run
 from sea_hil.report.report import report_of
 from sea_hil.runtime.clock import RealTimeClocks
 from sea_hil.runtime.controller import ControllerNode, RunOptions
-from sea_hil.runtime.emulator import EmulatorNode
+from sea_hil.runtime.emulator import PlantEmulator
 from sea_hil.runtime.session import open_recorder, record_outcome, run_summary
 from sea_hil.summary.run import OUTCOME, Outcome
 
@@ -126,8 +126,8 @@ def test_drive_fault_run_report_and_replay(
 
     from .conftest import logged_run
 
-    def arm(emu: EmulatorNode) -> None:
-        def inject(e: EmulatorNode) -> None:
+    def arm(emu: PlantEmulator) -> None:
+        def inject(e: PlantEmulator) -> None:
             if e.stats.syncs == 300:
                 e.inject_fault(int(ErrorCode.CONTINUOUS_OVER_CURRENT))
 
@@ -151,7 +151,7 @@ def test_realtime_run_report_equals_its_json(tmp_path: Path) -> None:
     ctrl = can.Bus(interface="virtual", channel="report-rt", receive_own_messages=False)
     emu_bus = can.Bus(interface="virtual", channel="report-rt", receive_own_messages=False)
     stop: list[int] = []
-    emu = EmulatorNode(cfg, emu_bus, lockstep=False)
+    emu = PlantEmulator(cfg, emu_bus, lockstep=False)
     emu.boot()
     thread = threading.Thread(target=emu.serve, args=(lambda: bool(stop),), name="emu")
     thread.start()

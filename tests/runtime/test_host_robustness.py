@@ -14,9 +14,9 @@ from drivers.cia402 import DriveState
 from sea_hil.errors import BusError
 from sea_hil.runtime.clock import LockstepClocks
 from sea_hil.runtime.controller import ControllerNode
-from sea_hil.runtime.emulator import EmulatorNode
+from sea_hil.runtime.emulator import PlantEmulator
 from sea_hil.runtime.session import InProcessPair, in_process_pair
-from sea_hil.safety.watchdog import FaultReason
+from sea_hil.safety.watchdog import TripReason
 from sea_hil.sim import simulate
 
 
@@ -54,7 +54,7 @@ class FlakyBus(can.BusABC):
 
 
 @pytest.fixture
-def pair() -> Iterator[Callable[..., tuple[ControllerNode, EmulatorNode, FlakyBus]]]:
+def pair() -> Iterator[Callable[..., tuple[ControllerNode, PlantEmulator, FlakyBus]]]:
     pairs: list[InProcessPair] = []
 
     def make(cfg, **flaky):  # type: ignore[no-untyped-def]
@@ -121,7 +121,7 @@ def test_any_exception_in_the_receive_path_latches_bus_error(pair, exc: Exceptio
     state["node"] = node
     res = node.execute()  # does not raise
     assert res.exit_reason == "fault"
-    assert res.fault is not None and res.fault.reason is FaultReason.BUS_ERROR
+    assert res.fault is not None and res.fault.reason is TripReason.BUS_ERROR
     assert type(exc).__name__ in res.fault.detail
     tripped = next(r.cycle for r in res.records if r.safe.quick_stop)
     assert tripped == 300
@@ -144,7 +144,7 @@ def test_an_exception_while_handling_a_received_frame_latches_too(pair) -> None:
 
     node.encoder.receive = explode  # type: ignore[method-assign]
     res = node.execute()
-    assert res.fault is not None and res.fault.reason is FaultReason.BUS_ERROR
+    assert res.fault is not None and res.fault.reason is TripReason.BUS_ERROR
     assert "KeyError" in res.fault.detail
 
 

@@ -12,9 +12,9 @@ from drivers.cia301.error_codes import ErrorCode
 from drivers.cia301.nmt import NmtState
 from drivers.cia402 import DriveState
 from sea_hil.runtime.clock import SteppedClocks
-from sea_hil.runtime.emulator import EmulatorNode
+from sea_hil.runtime.emulator import PlantEmulator
 from sea_hil.runtime.session import InProcessPair
-from sea_hil.safety.watchdog import FaultReason
+from sea_hil.safety.watchdog import TripReason
 from sea_hil.sim import simulate
 
 
@@ -49,14 +49,14 @@ def test_emulator_lost_latches_stale_feedback_within_three_cycles(
 ) -> None:
     cfg = config(**{"can.feedback_timeout_s": 0.02, "scenario.duration_s": 1.0})
 
-    def pump_until_dead(emu: EmulatorNode) -> None:
+    def pump_until_dead(emu: PlantEmulator) -> None:
         if emu.stats.syncs < 300:
             emu.pump()
 
     pair = make_pair(cfg, idle=pump_until_dead)
     res = pair.node.execute()
     assert res.exit_reason == "fault"
-    assert res.fault is not None and res.fault.reason is FaultReason.STALE_FEEDBACK
+    assert res.fault is not None and res.fault.reason is TripReason.STALE_FEEDBACK
     stale = [r.cycle for r in res.records if not r.fresh]
     first_stale = stale[0]
     tripped = next(r.cycle for r in res.records if r.safe.quick_stop)
@@ -70,7 +70,7 @@ def test_injected_drive_fault_latches_with_its_name(
 ) -> None:
     cfg = config(**{"scenario.duration_s": 1.0})
 
-    def inject(emu: EmulatorNode) -> None:
+    def inject(emu: PlantEmulator) -> None:
         if emu.stats.syncs == 400:
             emu.inject_fault(int(ErrorCode.CONTINUOUS_OVER_CURRENT))
 
@@ -78,7 +78,7 @@ def test_injected_drive_fault_latches_with_its_name(
     pair.emu.on_sync = inject
     res = pair.node.execute()
     assert res.exit_reason == "fault"
-    assert res.fault is not None and res.fault.reason is FaultReason.DRIVE_FAULT
+    assert res.fault is not None and res.fault.reason is TripReason.DRIVE_FAULT
     assert "over current" in res.fault.detail.lower()
     assert_current_within_limit(res.records, cfg.safety.current_limit_permille)
 
@@ -90,7 +90,7 @@ def test_operator_stop_brings_the_drive_down(make_pair: Callable[..., InProcessP
 
     at_request: list[int] = []
 
-    def stop_half_way(emu: EmulatorNode) -> None:
+    def stop_half_way(emu: PlantEmulator) -> None:
         if emu.stats.syncs == 500:
             at_request.append(len(node.result.records))
             node.request_stop("SIGINT")

@@ -10,14 +10,14 @@ from helpers import config
 from drivers.cia301.error_codes import ErrorCode
 from sea_hil.cycle import parse_trip, trip_text
 from sea_hil.record.cyclelog import CycleLogger
-from sea_hil.runtime.emulator import EmulatorNode
+from sea_hil.runtime.emulator import PlantEmulator
 from sea_hil.runtime.session import InProcessPair
-from sea_hil.safety.watchdog import FaultReason
+from sea_hil.safety.watchdog import TripReason
 from sea_hil.sim import simulate
 
 
-@pytest.mark.parametrize("reason", list(FaultReason))
-def test_a_trip_reads_back_as_written(reason: FaultReason) -> None:
+@pytest.mark.parametrize("reason", list(TripReason))
+def test_a_trip_reads_back_as_written(reason: TripReason) -> None:
     text = trip_text(reason, "detail: with a colon")
     assert text.startswith(f"safety fault: {reason.value}: ")
     assert parse_trip(text) == (reason, "detail: with a colon")
@@ -25,7 +25,7 @@ def test_a_trip_reads_back_as_written(reason: FaultReason) -> None:
 
 def test_older_logs_wording_still_parses() -> None:
     assert parse_trip("deflection_limit: 12.5° > 10°") == (
-        FaultReason.DEFLECTION_LIMIT, "12.5° > 10°"
+        TripReason.DEFLECTION_LIMIT, "12.5° > 10°"
     )
     assert parse_trip("wall contact") is None
 
@@ -33,7 +33,7 @@ def test_older_logs_wording_still_parses() -> None:
 def test_the_run_event_and_the_cycle_record_say_the_same(
     make_pair: Callable[..., InProcessPair],
 ) -> None:
-    def inject(emu: EmulatorNode) -> None:
+    def inject(emu: PlantEmulator) -> None:
         if emu.stats.syncs == 100:
             emu.inject_fault(int(ErrorCode.CONTINUOUS_OVER_CURRENT))
 

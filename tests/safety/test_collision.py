@@ -89,7 +89,8 @@ def test_bare_l1rrc_against_a_stiff_wall_is_lost_to_a_fault(stiffness: float) ->
 
 
 def test_bare_l1rrc_without_limits_goes_unstable_against_a_stiff_wall() -> None:
-    """DESIGN.md: with integral action and no limits the contact torque keeps growing."""
+    """With integral action and no limits the contact torque keeps growing (ARCHITECTURE.md,
+    "Walls")."""
     loose = {
         "collision.enabled": False,
         "safety.max_deflection_deg": 170.0,

@@ -8,7 +8,7 @@ import math
 import pytest
 
 from sea_hil.safety.collision import CollisionMonitor, CollisionParams, ContactState, Detector
-from sea_hil.safety.watchdog import FaultReason, Watchdog, WatchdogLimits
+from sea_hil.safety.watchdog import TripReason, Watchdog, WatchdogLimits
 
 J_A, K_F, G0 = 0.345, 125.478, 8.856
 
@@ -124,7 +124,7 @@ def test_a_frozen_link_encoder_latches_once_the_motor_has_moved() -> None:
         trip = wd.check(k, True, False, 0.25, 0.25 + k * 0.002, 0.0)  # θ: 0.11°/cycle
         if trip is not None:
             break
-    assert trip is not None and trip.reason is FaultReason.FEEDBACK_FROZEN
+    assert trip is not None and trip.reason is TripReason.FEEDBACK_FROZEN
     assert "link encoder" in trip.detail and k == 27  # 3° of motor travel
 
 

@@ -17,7 +17,7 @@ import can
 from drivers.cia301.cob_id import FunctionCode, cob_id
 from sea_hil.config import Config
 from sea_hil.injection import Injection, Side
-from sea_hil.runtime.emulator import EmulatorNode
+from sea_hil.runtime.emulator import PlantEmulator
 
 
 @dataclass
@@ -41,7 +41,8 @@ class DeviceInjector:
         self.items = tuple(items)
         self.rng = random.Random(seed)
         self.stats = DeviceInjectionStats()
-        # the predefined connection set (DESIGN.md): TPDO1 of both devices, TPDO2 of the drive
+        # the predefined connection set (ARCHITECTURE.md, "CAN object map"): TPDO1 of both
+        # devices, TPDO2 of the drive
         self._drive_tpdo1 = cob_id(FunctionCode.TPDO1, drive_node)
         self._encoder_tpdo1 = cob_id(FunctionCode.TPDO1, encoder_node)
         self._tpdos = {
@@ -61,7 +62,7 @@ class DeviceInjector:
         self._t_ns = 0
         self._started = False
 
-    def on_sync(self, node: EmulatorNode) -> None:
+    def on_sync(self, node: PlantEmulator) -> None:
         """After each SYNC: follow the plant's time, fire the EMCY events now due."""
         self._syncs += 1
         if not node.running:
