@@ -24,10 +24,16 @@ from sea_hil.cli.common import (
     resolve_config,
 )
 from sea_hil.cli.output import fmt_us, metrics_table, to_json
-from sea_hil.runtime.bus import open_bus
+from sea_hil.cli.plan import confirm, dry_run_report, dry_run_text, no_terminal_message
+from sea_hil.config import Config
+from sea_hil.errors import UsageError
+from sea_hil.record import metadata as md
+from sea_hil.runtime.bus import BusSpec, open_bus
 from sea_hil.runtime.clock import clocks_for, try_realtime
 from sea_hil.runtime.controller import RunOptions
+from sea_hil.runtime.dry_run import dry_run, run_plan, survey
 from sea_hil.runtime.emulator import EmulatorNode
+from sea_hil.runtime.hardware import BusKind, bus_kind
 from sea_hil.runtime.inject.device_filter import device_injector
 from sea_hil.runtime.session import (
     controller_node,
@@ -55,6 +61,10 @@ def add_parsers(sub: Any) -> None:
                     "default: integrate up to wall-clock time")
     ep.add_argument("--no-rt", action="store_true",
                     help="do not ask for SCHED_FIFO and CPU pinning in real-time mode")
+    ep.add_argument("--allow-hardware", action="store_true",
+                    help="answer as the drive and encoder on a hardware interface too (anything "
+                    "but virtual, udp_multicast and SocketCAN vcan links); without it emulate "
+                    "refuses one, so it never answers for real devices on a bench bus")
     ep.set_defaults(func=cmd_emulate)
 
     rp = sub.add_parser("run", help="the controller: bring up the drive, run, bring it down",
@@ -79,6 +89,15 @@ def add_parsers(sub: Any) -> None:
                  "lockstep only figures of the cycle data, so two runs print identical JSON; "
                  "wall-clock timing is in the MCAP log)")
     add_out_arg(rp, default_on=True)
+    rp.add_argument("--yes", action="store_true",
+                    help="confirm enabling the drive without asking (scripts); on a hardware "
+                    "interface run otherwise shows its plan and asks on the terminal, and "
+                    "without a terminal refuses (exit 2)")
+    rp.add_argument("--dry-run", action="store_true",
+                    help="write and read back the SDO configuration, read identity, state and "
+                    "positions, print the plan and stop: the drive is never enabled (no "
+                    "controlword beyond 0x06) and is left in SWITCH ON DISABLED, so no "
+                    "confirmation is asked; writes no log")
     rp.set_defaults(func=cmd_run)
 
 
@@ -86,6 +105,10 @@ def cmd_emulate(args: argparse.Namespace) -> int:
     cfg = resolve_config(args)
     check_faults(cfg, "emulate")
     spec = bus_spec(args, cfg)
+    kind = bus_kind(spec)
+    if kind.hardware and not args.allow_hardware:
+        raise UsageError(f"{spec} is a hardware interface ({kind.kind}): emulate would answer "
+                         "as real devices there; pass --allow-hardware if that is meant")
     bus = open_bus(spec)
     stop: list[str] = []
     try:
@@ -116,6 +139,11 @@ def cmd_run(args: argparse.Namespace) -> int:
     if args.trajectory:
         cfg = with_trajectory(cfg, args.trajectory)
     spec = bus_spec(args, cfg)
+    kind = bus_kind(spec)
+    if args.dry_run:
+        return cmd_dry_run(args, cfg, spec, kind)
+    if kind.hardware and not args.yes and not sys.stdin.isatty():
+        raise UsageError(no_terminal_message(str(spec), kind))  # before the bus is opened
     path = log_path(args, "run")
     bus = open_bus(spec)
     sink = open_recorder(path, cfg, sys.argv, spec, args.config or ())
@@ -126,6 +154,9 @@ def cmd_run(args: argparse.Namespace) -> int:
             realtime_scheduling=not args.no_rt,
             status_line=None if args.json else status_printer(),
         ))
+        reading = survey(node) if kind.hardware else None  # read only: nothing is written
+        sink.add_metadata(md.CONFIRMATION, confirm(run_plan(cfg, spec, kind, reading), kind,
+                                                   args.yes, sys.stdin, sys.stderr))
         with stop_on_signals(node.request_stop):
             res = node.execute()
         record_outcome(sink, res)
@@ -154,4 +185,17 @@ def cmd_run(args: argparse.Namespace) -> int:
         return EXIT_FAULT
     if res.exit_reason == "interrupted":
         return EXIT_INTERRUPTED
+    return EXIT_OK
+
+
+def cmd_dry_run(args: argparse.Namespace, cfg: Config, spec: BusSpec, kind: BusKind) -> int:
+    """``run --dry-run``: configure and read back, read, leave the drive disabled, print."""
+    bus = open_bus(spec)
+    try:
+        clocks = clocks_for(round(cfg.controller.period_s * 1e9), lockstep=args.lockstep)
+        out = dry_run(controller_node(cfg, bus, clocks))
+    finally:
+        bus.shutdown()
+    report = dry_run_report(run_plan(cfg, spec, kind, out.reading), out)
+    print(to_json(report) if args.json else dry_run_text(report))
     return EXIT_OK

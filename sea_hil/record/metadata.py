@@ -5,6 +5,8 @@ A sea-hil log carries these metadata records (name → key → value, all string
 - ``sea_hil.run``: ``run_metadata()``: package version, git commit, command line, bus.
 - ``sea_hil.config``: ``{"yaml": <resolved configuration as YAML>, "source": <file path>}``.
 - ``sea_hil.controller``: controller parameters, one key per parameter (``str`` of its value).
+- ``sea_hil.confirmation``: ``confirmation_metadata()``: whether enabling the drive needed a
+  confirmation and how it was given (terminal answer, ``--yes``, or not needed), with the plan.
 
 and the configuration file itself as an attachment (media type ``CONFIG_MEDIA_TYPE``).
 """
@@ -21,6 +23,7 @@ from pathlib import Path
 RUN = "sea_hil.run"
 CONFIG = "sea_hil.config"
 CONTROLLER = "sea_hil.controller"
+CONFIRMATION = "sea_hil.confirmation"
 CONFIG_MEDIA_TYPE = "application/yaml"
 
 _SOURCE_DIR = Path(__file__).resolve().parent
@@ -69,3 +72,15 @@ def run_metadata(argv: Sequence[str], bus_interface: str, bus_channel: str) -> d
         "bus_interface": bus_interface,
         "bus_channel": bus_channel,
     }
+
+
+def confirmation_metadata(
+    how: str, bus_kind: str, confirmed: bool, plan_json: str, answer: str | None = None
+) -> dict[str, str]:
+    """The ``sea_hil.confirmation`` record. ``how``: ``terminal``, ``--yes`` or
+    ``not needed: <kind> interface``; ``answer``: what was typed at the terminal."""
+    out = {"how": how, "bus_kind": bus_kind, "confirmed": "yes" if confirmed else "no",
+           "plan": plan_json}  # fmt: skip
+    if answer is not None:
+        out["answer"] = answer
+    return out

@@ -53,6 +53,19 @@ DISABLE_TIMEOUT_NS = 500 * MS  # bring-down: SWITCH ON DISABLED within 0.5 s
 QUICK_STOP_CYCLES = 20  # after a trip: cycles of quick-stop controlword before bring-down
 
 
+def device_setups(cfg: Config) -> tuple[DriveSetup, EncoderSetup]:
+    """What bring-up writes to the drive and the encoder (SDO), from ``cfg``."""
+    c, s = cfg.can, cfg.safety
+    drive = DriveSetup(
+        controller_node_id=c.controller_node,
+        consumer_time_ms=c.heartbeat_timeout_ms,
+        producer_time_ms=c.heartbeat_period_ms,
+        max_current_permille=round(s.current_limit_permille),
+        increments_per_rev=cfg.encoders.motor_increments_per_rev,
+    )
+    return drive, EncoderSetup(cfg.encoders.link_increments_per_rev, c.heartbeat_period_ms)
+
+
 @dataclass(frozen=True)
 class RunOptions:
     """Knobs of one run (time sources are the ``Clocks``)."""
@@ -148,36 +161,38 @@ class ControllerNode:
     # --- bring-up -----------------------------------------------------------------------------
     def bring_up(self) -> None:
         """Configure both nodes over SDO, start them, and enable the drive with zero torque."""
-        c, s, link = self.cfg.can, self.cfg.safety, self.link
-        for node in (c.drive_node, c.encoder_node):
-            send_nmt(self.bus, NmtCommand.ENTER_PRE_OPERATIONAL, node)
-        self.clocks.idle()
-        link.drain()
-        drive_setup = DriveSetup(
-            controller_node_id=c.controller_node,
-            consumer_time_ms=c.heartbeat_timeout_ms,
-            producer_time_ms=c.heartbeat_period_ms,
-            max_current_permille=round(s.current_limit_permille),
-            increments_per_rev=self.cfg.encoders.motor_increments_per_rev,
-        )
-        self.result.identities["drive"] = configure_drive(
-            link.sdo(c.drive_node, drive_od(c.drive_node), c.sdo_timeout_s), drive_setup
-        )
-        self.result.identities["encoder"] = configure_encoder(
-            link.sdo(c.encoder_node, encoder_od(c.encoder_node), c.sdo_timeout_s),
-            EncoderSetup(self.cfg.encoders.link_increments_per_rev, c.heartbeat_period_ms),
-        )
-        # 0x1016 is set now: a heartbeat at once starts the drive's watch over us (CiA 301)
-        link.heartbeat.restart(link.heartbeat.period_ns)
-        link.heartbeat_if_due()
-        for node in (c.drive_node, c.encoder_node):
-            send_nmt(self.bus, NmtCommand.START, node)
-        self.log.event(0, LogLevel.INFO, "devices configured and started")
+        self.configure()
+        self.start()
         self.drive.request(
             DriveTarget.FAULT_RESET if self.drive.state is DriveState.FAULT else DriveTarget.ENABLED
         )
         self._walk(DriveTarget.ENABLED, ENABLE_TIMEOUT_NS)
         self.log.event(0, LogLevel.INFO, "drive OPERATION ENABLED")
+
+    def configure(self) -> None:
+        """Both nodes pre-operational, then their SDO configuration (identities kept)."""
+        c, link = self.cfg.can, self.link
+        for node in (c.drive_node, c.encoder_node):
+            send_nmt(self.bus, NmtCommand.ENTER_PRE_OPERATIONAL, node)
+        self.clocks.idle()
+        link.drain()
+        drive_setup, encoder_setup = device_setups(self.cfg)
+        self.result.identities["drive"] = configure_drive(
+            link.sdo(c.drive_node, drive_od(c.drive_node), c.sdo_timeout_s), drive_setup
+        )
+        self.result.identities["encoder"] = configure_encoder(
+            link.sdo(c.encoder_node, encoder_od(c.encoder_node), c.sdo_timeout_s), encoder_setup
+        )
+
+    def start(self) -> None:
+        """Our heartbeat, then NMT start of both nodes (PDOs flow from the next SYNC)."""
+        link = self.link
+        # 0x1016 is set now: a heartbeat at once starts the drive's watch over us (CiA 301)
+        link.heartbeat.restart(link.heartbeat.period_ns)
+        link.heartbeat_if_due()
+        for node in (self.cfg.can.drive_node, self.cfg.can.encoder_node):
+            send_nmt(self.bus, NmtCommand.START, node)
+        self.log.event(0, LogLevel.INFO, "devices configured and started")
 
     def _walk(self, target: DriveTarget, timeout_ns: int) -> None:
         """SYNC cycles with zero torque until the drive reaches ``target``.
