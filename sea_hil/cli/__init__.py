@@ -17,11 +17,12 @@ from collections.abc import Sequence
 from sea_hil import __version__
 from sea_hil.cli import config, hil, report, sim, status
 from sea_hil.cli.common import EXIT_BUS, EXIT_INTERRUPTED, EXIT_OK, EXIT_USAGE
+from sea_hil.cli.help import HelpParser
 from sea_hil.errors import BusError, ConfigError, SeaHilError, UsageError
 
 
 def build_parser() -> argparse.ArgumentParser:
-    p = argparse.ArgumentParser(
+    p = HelpParser(  # every subcommand's --help shows its defaults
         prog="sea-hil",
         description="L1-adaptive resonance-ratio control of a series elastic actuator: "
         "offline simulation, CANopen HIL runs against a drive or the emulator, logs and reports.",

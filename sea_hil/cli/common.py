@@ -40,7 +40,8 @@ def add_controller_args(p: argparse.ArgumentParser) -> None:
                    help="control law (default from config: l1rrc)")
     p.add_argument("--filter-T", type=float, metavar="S",
                    help="L1 low-pass time constant T of D(s)=1/(s(Ts+1)^3), e.g. 0.005, 0.01, 0.02")
-    p.add_argument("--target-deg", type=float, metavar="DEG", help="step target q_d")
+    p.add_argument("--target-deg", type=float, metavar="DEG",
+                   help="step target q_d, an absolute link angle")
     p.add_argument("--duration", type=float, metavar="S", help="run length in seconds")
 
 

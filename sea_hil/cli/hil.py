@@ -23,6 +23,7 @@ from sea_hil.cli.common import (
     report_dropped,
     resolve_config,
 )
+from sea_hil.cli.help import config_default, run_defaults_text
 from sea_hil.cli.output import fmt_us, metrics_table, to_json
 from sea_hil.cli.plan import confirm, dry_run_report, dry_run_text, no_terminal_message
 from sea_hil.config import Config
@@ -70,7 +71,9 @@ def add_parsers(sub: Any) -> None:
     rp = sub.add_parser("run", help="the controller: bring up the drive, run, bring it down",
                         description="Configure the drive and encoder over SDO, start them, enable "
                         "the drive with zero torque, run the controller at 1 kHz, and bring the "
-                        "drive down safely at the end, on Ctrl-C and on SIGTERM.",
+                        "drive down safely at the end, on Ctrl-C and on SIGTERM. On a hardware "
+                        "interface it first shows its plan and asks (see --yes, --dry-run). "
+                        + run_defaults_text(),
                         epilog="Exit codes: 0 ok, 1 safety fault, 2 bad usage or config, "
                         "3 bus/device error, 130 interrupted (drive brought down).")
     add_config_arg(rp)
@@ -79,7 +82,10 @@ def add_parsers(sub: Any) -> None:
     add_faults_arg(rp, "host side: enobufs, rxerror")
     rp.add_argument("--trajectory", metavar="SPEC",
                     help="step:DEG, ramp[:DEG[:DPS]], sine[:AMPL_DEG[:HZ]] or a CSV file "
-                    "(t_s,q_d_deg); default: the scenario's step")
+                    "(t_s,q_d_deg), absolute link angles; default: the scenario's "
+                    f"({config_default('scenario.trajectory')} from "
+                    f"{config_default('scenario.start_deg')} to "
+                    f"{config_default('scenario.target_deg')})")
     rp.add_argument("--lockstep", action="store_true",
                     help="wait for each cycle's feedback instead of the clock (deterministic; "
                     "needs `sea-hil emulate --lockstep`)")
