@@ -10,18 +10,27 @@ from __future__ import annotations
 import json
 import subprocess
 from collections.abc import Iterator
+from contextlib import contextmanager
 from pathlib import Path
 
 import pytest
 
-from .conftest import SEA_HIL, Backend, _netns_backend, parse_candump, wait_for_frame, write_config
+from .conftest import (
+    SEA_HIL,
+    Backend,
+    Frame,
+    _netns_backend,
+    parse_candump,
+    wait_for_frame,
+    write_config,
+)
 
 NMT = 0x000
 RPDO1, SDO_RX = 0x201, 0x601  # drive node 1
 SDO_DOWNLOADS = (0x2B, 0x2F, 0x27, 0x23)  # expedited download of 2, 1, 3, 4 bytes
 
 
-def controlwords(frames: list) -> list[int]:  # type: ignore[type-arg]
+def controlwords(frames: list[Frame]) -> list[int]:
     words = [int.from_bytes(f.data[0:2], "little") for f in frames if f.can_id == RPDO1]
     words += [
         int.from_bytes(f.data[4:6], "little")
@@ -61,16 +70,12 @@ def test_dry_run_never_enables(backend: Backend, tmp_path: Path) -> None:
 @pytest.fixture
 def bench_namespace() -> Iterator[Backend]:
     """A private network namespace with a link named ``vcan0`` of kind ``bridge``."""
-    namespace = _netns_backend()
-    backend = next(namespace)
-    try:
+    with contextmanager(_netns_backend)() as backend:
         made = subprocess.run(["ip", "-n", backend.prefix[3], "link", "add", "vcan0", "type",
                                "bridge"], capture_output=True, text=True)  # fmt: skip
         if made.returncode != 0:
             pytest.skip(f"cannot make a bridge link: {made.stderr.strip()}")
         yield backend
-    finally:
-        namespace.close()
 
 
 @pytest.mark.parametrize(
