@@ -97,8 +97,9 @@ def add_parsers(sub: Any) -> None:
     add_out_arg(rp, default_on=True)
     rp.add_argument("--yes", action="store_true",
                     help="confirm enabling the drive without asking (scripts); on a hardware "
-                    "interface run otherwise shows its plan and asks on the terminal, and "
-                    "without a terminal refuses (exit 2)")
+                    "interface run otherwise shows its plan and asks on the terminal (any "
+                    "answer but yes: exit 2, nothing enabled), and without a terminal refuses "
+                    "(exit 2)")
     rp.add_argument("--dry-run", action="store_true",
                     help="write and read back the SDO configuration, read identity, state and "
                     "positions, print the plan and stop: the drive is never enabled (no "

@@ -140,9 +140,9 @@ def dry_run(node: ControllerNode) -> DryRun:
     fb, enc = node.drive.feedback, node.encoder.feedback
     result.state_after = node.drive.state
     result.pdo_samples = fb.samples
-    if fb.samples and enc.samples:  # the PDO values are the freshest
-        r = result.reading
-        result.reading = Reading(r.drive, r.encoder, fb.statusword, math.degrees(fb.position_rad),
+    if fb.samples and enc.samples:  # positions: the PDOs' are the freshest
+        r = result.reading  # the statusword stays the one found, before the PDOs ran
+        result.reading = Reading(r.drive, r.encoder, r.statusword, math.degrees(fb.position_rad),
                                  math.degrees(enc.position_rad))  # fmt: skip
     return result
 

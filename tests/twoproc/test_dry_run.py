@@ -52,6 +52,7 @@ def test_dry_run_never_enables(backend: Backend, tmp_path: Path) -> None:
     assert done.returncode == 0, done.stderr
     plan = json.loads(done.stdout)
     assert plan["dry_run"]["state_after"] == "SWITCH ON DISABLED"
+    assert plan["nodes"]["drive"]["state"] == "SWITCH ON DISABLED"  # as found
     assert plan["nodes"]["drive"]["vendor_id"] == "0x00000000"
     assert abs(plan["nodes"]["encoder"]["position_deg"] - 40.0) < 0.01
     assert plan["limits"]["current_limit_permille"] == 2500
