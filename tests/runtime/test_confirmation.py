@@ -171,3 +171,21 @@ def test_terminal_answer_is_in_the_log(
         record = reader.metadata()[md.CONFIRMATION]
     assert record["how"] == "terminal" and record["answer"] == "yes"
     assert json.loads(record["plan"])["nodes"]["drive"]["state"] == "SWITCH ON DISABLED"
+
+
+def test_help_shows_the_defaults(capsys: pytest.CaptureFixture[str]) -> None:
+    """Every option of run and emulate that takes a value states its default; those from
+    the configuration name the key and its built-in value."""
+    plant = ("plant.load_kg = 1.5 kg", "plant.wall.position_deg = none")
+    controller = ("scenario.target_deg = 90°", "controller.l1.filter_T_s = 0.01 s")
+    expected = {"run": controller, "emulate": plant, "sim": plant + controller}
+    for command, keys in expected.items():
+        with pytest.raises(SystemExit):
+            cli.main([command, "--help"])
+        text = " ".join(capsys.readouterr().out.split())
+        for shown in (*keys, "faults.spec = none"):
+            assert shown in text, (command, shown)
+        if command == "run":
+            assert "safety.current_limit_permille = 2500 ‰" in text
+            assert "scenario.start_deg = 0° to scenario.target_deg = 90°" in text
+            assert "absolute link angle" in text
