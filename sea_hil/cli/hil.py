@@ -25,7 +25,13 @@ from sea_hil.cli.common import (
 )
 from sea_hil.cli.help import config_default, run_defaults_text
 from sea_hil.cli.output import fmt_us, metrics_table, to_json
-from sea_hil.cli.plan import confirm, dry_run_report, dry_run_text, no_terminal_message
+from sea_hil.cli.plan import (
+    check_confirmed,
+    confirm,
+    dry_run_report,
+    dry_run_text,
+    no_terminal_message,
+)
 from sea_hil.config import Config
 from sea_hil.errors import UsageError
 from sea_hil.record import metadata as md
@@ -162,8 +168,10 @@ def cmd_run(args: argparse.Namespace) -> int:
             status_line=None if args.json else status_printer(),
         ))
         reading = survey(node) if kind.hardware else None  # read only: nothing is written
-        sink.add_metadata(md.CONFIRMATION, confirm(run_plan(cfg, spec, kind, reading), kind,
-                                                   args.yes, sys.stdin, sys.stderr))
+        confirmation = confirm(run_plan(cfg, spec, kind, reading), kind, args.yes, sys.stdin,
+                               sys.stderr)  # fmt: skip
+        sink.add_metadata(md.CONFIRMATION, confirmation)  # a refusal is logged too
+        check_confirmed(confirmation)
         with stop_on_signals(node.request_stop):
             res = node.execute()
         record_outcome(sink, res)

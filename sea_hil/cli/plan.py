@@ -66,8 +66,9 @@ def confirm(
     plan: dict[str, Any], kind: BusKind, yes: bool, stdin: TextIO, stderr: TextIO
 ) -> dict[str, str]:
     """Show the plan on a hardware interface and ask on the terminal (``--yes``: do not ask);
-    returns the ``sea_hil.confirmation`` record. Raises UsageError when not confirmed, and
-    when there is no terminal to ask on (callers check that before opening the bus)."""
+    returns the ``sea_hil.confirmation`` record, ``confirmed`` "no" for any answer but yes
+    (``check_confirmed`` raises then). Raises UsageError when there is no terminal to ask on
+    (callers check that before opening the bus)."""
     plan_json = json.dumps(plan, sort_keys=True)
     if not kind.hardware:
         return md.confirmation_metadata(f"not needed: {kind.kind} interface", kind.kind, True,
@@ -80,9 +81,15 @@ def confirm(
     stderr.write(PROMPT)
     stderr.flush()
     answer = stdin.readline().strip()
-    if answer.lower() != "yes":
-        raise UsageError(f"not confirmed (answer {answer!r}): the drive was not enabled")
-    return md.confirmation_metadata("terminal", kind.kind, True, plan_json, answer)
+    return md.confirmation_metadata("terminal", kind.kind, answer.lower() == "yes", plan_json,
+                                    answer)  # fmt: skip
+
+
+def check_confirmed(record: dict[str, str]) -> None:
+    """Raises UsageError (exit 2) unless the ``sea_hil.confirmation`` record says yes."""
+    if record["confirmed"] != "yes":
+        raise UsageError(f"not confirmed (answer {record.get('answer', '')!r}): the drive was "
+                         "not enabled")  # fmt: skip
 
 
 def no_terminal_message(bus: str, kind: BusKind) -> str:

@@ -19,7 +19,7 @@ import pytest
 
 from sea_hil import cli
 from sea_hil.cli import hil
-from sea_hil.cli.plan import confirm
+from sea_hil.cli.plan import check_confirmed, confirm
 from sea_hil.config import load_config
 from sea_hil.errors import BusError, UsageError
 from sea_hil.record import metadata as md
@@ -123,8 +123,10 @@ def test_confirm_on_a_terminal() -> None:
 
 @pytest.mark.parametrize("answer", ["", "no\n", "y\n"])
 def test_anything_but_yes_refuses(answer: str) -> None:
+    record = confirm(PLAN, HW, False, Tty(answer), io.StringIO())
+    assert record["confirmed"] == "no" and record["answer"] == answer.strip()
     with pytest.raises(UsageError, match="not confirmed"):
-        confirm(PLAN, HW, False, Tty(answer), io.StringIO())
+        check_confirmed(record)
 
 
 def test_yes_flag_and_no_hardware() -> None:
@@ -189,3 +191,26 @@ def test_help_shows_the_defaults(capsys: pytest.CaptureFixture[str]) -> None:
             assert "safety.current_limit_permille = 2500 ‰" in text
             assert "scenario.start_deg = 0° to scenario.target_deg = 90°" in text
             assert "absolute link angle" in text
+
+
+def test_refused_answer_enables_nothing(
+    emulator: str, tmp_path: Path, monkeypatch: pytest.MonkeyPatch,
+    capsys: pytest.CaptureFixture[str],
+) -> None:  # fmt: skip
+    """Answer "no": exit 2, no NMT start and no RPDO on the bus, the refusal in the log."""
+    monkeypatch.setattr(hil, "bus_kind", lambda spec: HW)
+    monkeypatch.setattr("sys.stdin", Tty("no\n"))
+    seen = can.Bus(interface="virtual", channel=emulator, receive_own_messages=False)
+    log = tmp_path / "run.mcap"
+    try:
+        code = cli.main(["run", "--bus", f"virtual:{emulator}", "--lockstep", "--out", str(log)])
+        frames = list(iter(lambda: seen.recv(timeout=0), None))
+    finally:
+        seen.shutdown()
+    assert code == 2 and "not confirmed (answer 'no')" in capsys.readouterr().err
+    kinds_seen = {f.arbitration_id & 0x780 for f in frames}  # function codes
+    assert kinds_seen <= {0x000, 0x580, 0x600, 0x700}  # NMT, SDO and heartbeats only
+    assert not any(f.arbitration_id == 0x000 and f.data[0] == 0x01 for f in frames)
+    assert not any(f.arbitration_id == 0x201 for f in frames)
+    with LogReader(log) as reader:
+        assert reader.metadata()[md.CONFIRMATION]["confirmed"] == "no"
