@@ -1,7 +1,7 @@
 """Confirmation before enabling a drive on hardware (issue 12, item 2), in process.
 
 The interface's kind decides, never its name: the link-kind reader is replaced by a stand-in
-(``hardware.ip_link_kind``), so a SocketCAN link named ``vcan0`` whose kind is ``can`` is
+(``hardware.link_kind``), so a SocketCAN link named ``vcan0`` whose kind is ``can`` is
 hardware. No terminal and no ``--yes``: exit 2 before any bus is opened.
 """
 
@@ -9,6 +9,8 @@ from __future__ import annotations
 
 import io
 import json
+import shutil
+import socket
 import threading
 from collections.abc import Iterator
 from pathlib import Path
@@ -62,6 +64,16 @@ def test_bus_kind(interface: str, channel: str, link_kind: str | None, is_hardwa
     assert kind.hardware is is_hardware
 
 
+def test_netlink_and_iproute2_agree() -> None:
+    """The kernel's answer read both ways, on every interface of this namespace."""
+    names = [name for _, name in socket.if_nameindex()]
+    assert "lo" in names and hardware.netlink_link_kind("lo") == "none"
+    if shutil.which("ip") is not None:
+        for name in names:
+            assert hardware.netlink_link_kind(name) == hardware.ip_link_kind(name), name
+    assert hardware.link_kind("no-such-if0") is None
+
+
 @pytest.fixture
 def buses(monkeypatch: pytest.MonkeyPatch) -> list[Any]:
     """Every can.Bus opened while the test runs."""
@@ -82,7 +94,7 @@ def test_hardware_without_confirmation_exits_2_before_the_bus(
     command: str, channel: str, buses: list[Any], monkeypatch: pytest.MonkeyPatch,
     capsys: pytest.CaptureFixture[str],
 ) -> None:  # fmt: skip
-    monkeypatch.setattr(hardware, "ip_link_kind", kinds({channel: "can"}))
+    monkeypatch.setattr(hardware, "link_kind", kinds({channel: "can"}))
     monkeypatch.setattr("sys.stdin", io.StringIO(""))  # not a terminal
     code = cli.main([command, "--bus", f"socketcan:{channel}", "--no-rt"])
     err = capsys.readouterr().err.strip().splitlines()
@@ -96,7 +108,7 @@ def test_vcan_kind_needs_no_confirmation(
     monkeypatch: pytest.MonkeyPatch, capsys: pytest.CaptureFixture[str]
 ) -> None:
     """A vcan link is not refused (here the bus then fails to open: exit 3, not 2)."""
-    monkeypatch.setattr(hardware, "ip_link_kind", kinds({"bench": "vcan"}))
+    monkeypatch.setattr(hardware, "link_kind", kinds({"bench": "vcan"}))
     monkeypatch.setattr(hil, "open_bus", _no_bus)
     monkeypatch.setattr("sys.stdin", io.StringIO(""))
     assert cli.main(["run", "--bus", "socketcan:bench", "--no-log"]) == 3
