@@ -2,6 +2,13 @@
 
 The steps are plain values (:class:`SdoWrite`, :class:`SdoExpect`) derived from the EDS, so a
 configuration can be printed, byte-tested and run against any CiA 301 server.
+
+An optional object counts as absent (:func:`read_optional`) under the abort codes real stacks
+answer for it: 0x06020000 object does not exist, 0x06090011 sub-index does not exist,
+0x060A0023 (CiA 301: "resource not available"; python-canopen's ``LocalNode`` answers it for an
+object described without a value, e.g. a device name without default) and 0x08000024 no data
+available (e.g. CANopenNode for an empty object). Not 0x08000000 general error: it says the
+device failed to answer, and taking that as "absent" would hide a fault.
 """
 
 from __future__ import annotations
@@ -14,7 +21,7 @@ import can
 from drivers.cia301.bus_io import send_all
 from drivers.cia301.nmt import NmtCommand, make_nmt
 from drivers.cia301.object_store import Value
-from drivers.cia301.pdo_map import COB_ID_INVALID, PdoLayout
+from drivers.cia301.pdo_map import COB_ID_INVALID, PdoLayout, PdoSlot
 from drivers.cia301.sdo_codec import AbortCode, SdoAborted
 from drivers.errors import NodeError
 
@@ -75,6 +82,31 @@ class DeviceIdentity:
         return self.device_type & 0xFFFF
 
 
+#: Abort codes under which an optional object is taken as absent (see the module docstring).
+ABSENT = frozenset(
+    (AbortCode.NO_OBJECT, AbortCode.NO_SUBINDEX, AbortCode.RESOURCE_NOT_AVAILABLE,
+     AbortCode.NO_DATA)
+)  # fmt: skip
+
+
+def read_optional(sdo: SdoAccess, index: int, subindex: int = 0) -> Value | None:
+    """Read an optional object; None if the node answers with an :data:`ABSENT` code.
+    Raises what ``SdoAccess.read`` raises otherwise."""
+    try:
+        return sdo.read(index, subindex)
+    except SdoAborted as exc:
+        if exc.code in ABSENT:
+            return None
+        raise
+
+
+def pdo_disable_steps(slot: PdoSlot) -> tuple[SdoStep, ...]:
+    """Invalidate a PDO the host does not use (COB-ID bit 31), so it sends nothing."""
+    kind = "TPDO" if slot.is_tpdo else "RPDO"
+    comm = slot.comm_index
+    return (SdoWrite(comm, 1, slot.cob_id | COB_ID_INVALID, f"{kind} 0x{comm:04X} unused"),)
+
+
 def pdo_mapping_steps(layout: PdoLayout) -> tuple[SdoStep, ...]:
     """CiA 301 PDO (re)mapping procedure for ``layout``, ending with the PDO enabled.
 
@@ -129,12 +161,7 @@ def run_steps(sdo: SdoAccess, steps: tuple[SdoStep, ...]) -> None:
 
 
 def _optional_int(sdo: SdoAccess, index: int, subindex: int) -> int | None:
-    try:
-        value = sdo.read(index, subindex)
-    except SdoAborted as exc:
-        if exc.code in (AbortCode.NO_OBJECT, AbortCode.NO_SUBINDEX):
-            return None
-        raise
+    value = read_optional(sdo, index, subindex)
     return value if isinstance(value, int) else None
 
 
@@ -142,18 +169,13 @@ def read_identity(sdo: SdoAccess, profile: int) -> DeviceIdentity:
     """Read 0x1000/0x1008/0x1018 and check the device profile number.
 
     Raises ``NodeError`` if the node implements another profile, plus what ``run_steps``
-    raises. 0x1008 and 0x1018 sub 2..4 are optional.
+    raises. 0x1008 and 0x1018 sub 2..4 are optional (:func:`read_optional`).
     """
     device_type = sdo.read(DEVICE_TYPE, 0)
     if not isinstance(device_type, int) or device_type & 0xFFFF != profile:
         raise NodeError(f"node {sdo.node_id}: device type {device_type!r} is not CiA {profile}")
-    try:
-        name_value = sdo.read(DEVICE_NAME, 0)
-        name = name_value if isinstance(name_value, str) else None
-    except SdoAborted as exc:
-        if exc.code != AbortCode.NO_OBJECT:
-            raise
-        name = None
+    name_value = read_optional(sdo, DEVICE_NAME, 0)
+    name = name_value if isinstance(name_value, str) else None
     vendor = _optional_int(sdo, IDENTITY, 1)
     if vendor is None:
         raise NodeError(f"node {sdo.node_id}: no identity object 0x1018")

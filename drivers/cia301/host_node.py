@@ -1,9 +1,9 @@
 """The controller's view of one CANopen node: frames in, decoded state out, never raising.
 
 :meth:`HostNode.receive` is the one public entry of the 1 kHz path. It routes a frame by
-COB-ID (rule in :mod:`routing`) to heartbeat, EMCY or one of the node's TPDOs (layouts from the
-node's EDS); a profile
-subclass fills the one hook :meth:`HostNode._on_tpdo`. Every frame is counted in
+COB-ID (rule in :mod:`routing`) to heartbeat, EMCY or one of the TPDOs the host configured
+(their layouts, each with a precomputed ``struct`` codec, are given); a profile subclass fills
+the one hook :meth:`HostNode._on_tpdo`. Every frame is counted in
 :attr:`HostNode.stats`; nothing blocks, nothing reads a clock: ``t_ns`` is passed in.
 """
 
@@ -13,14 +13,13 @@ from abc import ABC, abstractmethod
 from dataclasses import dataclass
 
 import can
-from canopen.objectdictionary import ObjectDictionary
 
 from drivers.cia301.cob_id import FunctionCode, check_node_id, cob_id
 from drivers.cia301.emcy import EMCY_SIZE, EmcyFrame
 from drivers.cia301.error_codes import error_name
 from drivers.cia301.heartbeat import HeartbeatMonitor, HeartbeatState
 from drivers.cia301.nmt import NmtState, decode_heartbeat
-from drivers.cia301.pdo_map import PdoLayout, pdo_layouts
+from drivers.cia301.pdo_map import PdoLayout
 from drivers.cia301.routing import Handler, route
 from drivers.cia301.rx_stats import RxStats
 
@@ -45,10 +44,13 @@ class EmcyEvent:
 class HostNode(ABC):
     """Host-side state of one node: NMT state, heartbeat, EMCY, and TPDOs via a hook.
 
+    ``tpdos`` are the layouts of the node's TPDOs as bring-up maps them;
     ``heartbeat_timeout_ns`` is the consumer time for the node's heartbeat (0 = not watched).
     """
 
-    def __init__(self, node_id: int, od: ObjectDictionary, heartbeat_timeout_ns: int) -> None:
+    def __init__(
+        self, node_id: int, tpdos: tuple[PdoLayout, ...], heartbeat_timeout_ns: int
+    ) -> None:
         self.node_id = check_node_id(node_id)
         self.stats = RxStats()
         self.heartbeat = HeartbeatMonitor(node_id, heartbeat_timeout_ns)
@@ -57,7 +59,7 @@ class HostNode(ABC):
         self.active_faults: tuple[EmcyEvent, ...] = ()  # EMCYs since the last error reset
         self.emcy_history: list[EmcyEvent] = []  # the last EMCY_HISTORY events, oldest first
         self.emcy_count = 0
-        self.tpdos = tuple(layout for layout in pdo_layouts(od) if layout.is_tpdo)
+        self.tpdos = tpdos
         self._routes: dict[int, Handler] = {
             cob_id(FunctionCode.HEARTBEAT, node_id): self._on_heartbeat,
             cob_id(FunctionCode.EMCY, node_id): self._on_emcy,

@@ -5,12 +5,17 @@ sub 1, transmission type sub 2) and its mapping record (comm index + 0x200: sub 
 sub i = ``index << 16 | subindex << 8 | bit length``). The codec is a little-endian
 ``struct.Struct`` built from the mapped objects' data types, so the EDS is the one source of
 truth for the frame layout on both the host and the emulated device.
+
+A host that configures a device plans its own layouts instead (:func:`plan_pdos`): the objects
+it wants, in order, packed first-fit into the device's PDO slots (each slot holds at most its
+mapping record's number of entries and 8 bytes), whatever mapping the device ships. For our
+own EDS files the plan is their default mapping, byte for byte.
 """
 
 from __future__ import annotations
 
 import struct
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 from canopen.objectdictionary import ObjectDictionary, ODVariable
 from canopen.objectdictionary.datatypes import SIGNED_TYPES, UNSIGNED_TYPES
@@ -50,7 +55,7 @@ class PdoLayout:
     cob_id: int  # COB-ID with the node id applied, from the EDS default
     transmission_type: int  # 1 = synchronous, every SYNC
     objects: tuple[MappedObject, ...]
-    codec: struct.Struct
+    codec: struct.Struct = field(compare=False)  # follows from ``objects``
 
     @property
     def map_index(self) -> int:
@@ -118,7 +123,107 @@ def pdo_layout(od: ObjectDictionary, comm_index: int, source: str = "EDS") -> Pd
     return PdoLayout(comm_index, cob, transmission, tuple(objects), codec)
 
 
+def _comm_indices(od: ObjectDictionary) -> list[int]:
+    return [i for i in od if RPDO_COMM_FIRST <= i < 0x1600 or TPDO_COMM_FIRST <= i < 0x1A00]
+
+
 def pdo_layouts(od: ObjectDictionary, source: str = "EDS") -> tuple[PdoLayout, ...]:
     """Layouts of every PDO the EDS describes (RPDOs first, then TPDOs, by index)."""
-    indices = [i for i in od if RPDO_COMM_FIRST <= i < 0x1600 or TPDO_COMM_FIRST <= i < 0x1A00]
-    return tuple(pdo_layout(od, i, source) for i in indices)
+    return tuple(pdo_layout(od, i, source) for i in _comm_indices(od))
+
+
+@dataclass(frozen=True, slots=True)
+class PdoSlot:
+    """One PDO a device offers: its communication record, COB-ID and mapping capacity."""
+
+    comm_index: int
+    cob_id: int  # 11-bit COB-ID with the node id applied (the EDS default, bit 31 dropped)
+    capacity: int  # mapping entries the record holds (sub 1..n, capped by sub 0's HighLimit)
+
+    @property
+    def is_tpdo(self) -> bool:
+        """True for a device-transmitted PDO."""
+        return self.comm_index >= TPDO_COMM_FIRST
+
+
+def pdo_slots(od: ObjectDictionary, source: str = "EDS") -> tuple[PdoSlot, ...]:
+    """Every PDO slot of the EDS (RPDOs first, then TPDOs, by index); ``EdsError`` if a slot
+    lacks its COB-ID or mapping record."""
+    slots = []
+    for comm in _comm_indices(od):
+        cob = _default_int(od, comm, 1, source) & 0x7FF
+        record = od.get(comm + MAPPING_OFFSET)
+        if record is None or isinstance(record, ODVariable):
+            raise EdsError(f"{source}: PDO 0x{comm:04X} has no mapping record")
+        entries = sum(1 for sub in record.subindices if sub > 0)
+        limit = record.subindices.get(0)
+        high = None if limit is None else limit.max
+        capacity = entries if high is None else min(entries, int(high))
+        slots.append(PdoSlot(comm, cob, capacity))
+    return tuple(slots)
+
+
+def mapped_object(
+    od: ObjectDictionary, index: int, subindex: int, source: str = "EDS"
+) -> MappedObject | None:
+    """The object as a PDO would carry it, None if the EDS lacks it or it is not mappable;
+    ``EdsError`` for a mappable object that is not an 8/16/32-bit integer."""
+    var = od.get_variable(index, subindex)
+    if not isinstance(var, ODVariable) or not var.pdo_mappable:
+        return None
+    signed = var.data_type in SIGNED_TYPES
+    bits = len(var)
+    if not (signed or var.data_type in UNSIGNED_TYPES) or (bits, signed) not in _FORMAT:
+        raise EdsError(f"{source}: 0x{index:04X}:{subindex:02X} is not an 8/16/32-bit integer")
+    return MappedObject(index, subindex, bits, signed)
+
+
+def _layout(slot: PdoSlot, objects: list[MappedObject], transmission: int) -> PdoLayout:
+    codec = struct.Struct("<" + "".join(_FORMAT[(o.bits, o.signed)] for o in objects))
+    return PdoLayout(slot.comm_index, slot.cob_id, transmission, tuple(objects), codec)
+
+
+def plan_pdos(
+    od: ObjectDictionary,
+    wanted: tuple[tuple[int, int], ...],
+    *,
+    tpdo: bool,
+    transmission_type: int = SYNC_EVERY,
+    source: str = "EDS",
+) -> tuple[PdoLayout, ...]:
+    """Layouts carrying ``wanted`` (``(index, subindex)``, in this order), packed first-fit
+    into the device's RPDO (``tpdo=False``) or TPDO slots by index; slots left over are not
+    returned. Raises ``EdsError`` (naming ``source``) if an object is absent or not
+    mappable, or the objects do not fit the slots.
+    """
+    slots = iter(s for s in pdo_slots(od, source) if s.is_tpdo == tpdo and s.capacity)
+    kind = "TPDO" if tpdo else "RPDO"
+    layouts: list[PdoLayout] = []
+    slot: PdoSlot | None = None
+    packed: list[MappedObject] = []
+    for index, subindex in wanted:
+        obj = mapped_object(od, index, subindex, source)
+        if obj is None:
+            raise EdsError(f"{source}: 0x{index:04X}:{subindex:02X} is absent or not "
+                           f"{kind}-mappable")  # fmt: skip
+        size = sum(o.bits for o in packed) + obj.bits
+        while slot is None or len(packed) >= slot.capacity or size > 64:
+            if slot is not None and packed:
+                layouts.append(_layout(slot, packed, transmission_type))
+            slot, packed, size = next(slots, None), [], obj.bits
+            if slot is None:
+                where = ", ".join(f"0x{i:04X}:{s:02X}" for i, s in wanted)
+                raise EdsError(f"{source}: the {kind}s cannot carry {where}")
+        packed.append(obj)
+    if slot is not None and packed:
+        layouts.append(_layout(slot, packed, transmission_type))
+    return tuple(layouts)
+
+
+def locate(layouts: tuple[PdoLayout, ...], index: int, subindex: int = 0) -> tuple[int, int]:
+    """``(slot, position)`` of an object in ``layouts``: which PDO and which value of its
+    decoded tuple; ``KeyError`` if no layout carries it."""
+    for slot, layout in enumerate(layouts):
+        if (index, subindex) in layout.indices:
+            return slot, layout.indices.index((index, subindex))
+    raise KeyError(f"0x{index:04X}:{subindex:02X} is in no PDO")

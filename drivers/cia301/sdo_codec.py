@@ -69,6 +69,7 @@ class AbortCode(IntEnum):
     INVALID_VALUE = 0x06090030
     VALUE_TOO_HIGH = 0x06090031
     VALUE_TOO_LOW = 0x06090032
+    RESOURCE_NOT_AVAILABLE = 0x060A0023
     GENERAL = 0x08000000
     CANNOT_STORE = 0x08000020
     LOCAL_CONTROL = 0x08000021
@@ -97,6 +98,7 @@ ABORT_NAMES: dict[int, str] = {
     AbortCode.INVALID_VALUE: "invalid value for parameter",
     AbortCode.VALUE_TOO_HIGH: "value of parameter written too high",
     AbortCode.VALUE_TOO_LOW: "value of parameter written too low",
+    AbortCode.RESOURCE_NOT_AVAILABLE: "resource not available: SDO connection",
     AbortCode.GENERAL: "general error",
     AbortCode.CANNOT_STORE: "data cannot be transferred or stored to the application",
     AbortCode.LOCAL_CONTROL: "data cannot be stored because of local control",

@@ -8,6 +8,18 @@ Per cycle (the runtime owns the bus and the clock)::
     step = host.step(t_ns)                                       # state machine, heartbeat
     bus.send(host.make_rpdo(torque_permille))                    # controlword + torque
 
+The TPDOs are decoded by the layouts bring-up configured (``DrivePdos``, planned from the
+drive's dictionary): each received TPDO's values are kept as unpacked, and the feedback is read
+from them by precomputed positions. A sample is complete when the last of the TPDOs carrying
+statusword, current and position arrives (TPDO1 for our drive).
+
+A drive without current actual 0x6078 reports torque actual 0x6077 (‰ of rated torque
+0x6076); the host converts it to the ‰ of rated current the controller works in, and the
+commanded current back to target torque 0x6071, by ``torque_per_current`` = ‰ of rated torque
+per ‰ of rated current = 10⁶ · K_t / 0x6076 (K_t in N·m per ‰ of rated current, 0x6076 in
+mN·m): current ‰ = torque ‰ / ratio, rounded; 0x6071 = ratio · current ‰. At 1.0 (our drive,
+where rated torque = 1000 ‰ · K_t) both are the identity.
+
 Nothing here blocks, raises on bad input, or reads a clock.
 """
 
@@ -20,9 +32,9 @@ import can
 from drivers.cia301.heartbeat import HeartbeatState
 from drivers.cia301.host_node import EmcyEvent, HostNode
 from drivers.cia301.integers import saturate_i16
-from drivers.cia301.pdo_map import pdo_layout
+from drivers.cia301.pdo_map import locate
 from drivers.cia402.objects import DEFAULT_INCREMENTS_PER_REV, DEFAULT_NODE_ID, Obj, load_od
-from drivers.cia402.pdo import RPDO1
+from drivers.cia402.pdo import DrivePdos, drive_pdos
 from drivers.cia402.state_machine import (
     FAULT_RESET_BIT,
     HOST_CONTROLWORD,
@@ -44,14 +56,14 @@ class DriveFeedback:
 
     statusword: int  # 0x6041
     state: DriveState
-    current_actual_permille: int  # 0x6078, ‰ of rated current
+    current_actual_permille: int  # 0x6078 (or 0x6077 converted), ‰ of rated current
     position_actual_inc: int  # 0x6064
     velocity_actual_inc_s: int  # 0x606C
     position_rad: float  # motor angle θ, rad
     velocity_rad_s: float  # motor velocity, rad/s
-    t_ns: int  # arrival of the last TPDO1 (statusword, current, position)
-    velocity_t_ns: int  # arrival of the last TPDO2 (velocity)
-    samples: int  # TPDO1 frames received so far
+    t_ns: int  # arrival of the TPDO completing the last sample (statusword, current, position)
+    velocity_t_ns: int  # arrival of the last TPDO carrying the velocity
+    samples: int  # complete samples received so far (ours: TPDO1 frames)
 
 
 @dataclass(frozen=True, slots=True)
@@ -72,29 +84,39 @@ class DriveStep:
 class DriveHost(HostNode):
     """Host side of the CiA 402 drive (cyclic synchronous torque).
 
+    ``pdos`` is the PDO plan bring-up configures (default: planned from our EDS);
     ``increments_per_rev`` converts 0x6064/0x606C to rad; ``heartbeat_timeout_ns`` is the
     consumer time for the drive's heartbeat; ``transition_timeout_ns`` is how long one state
-    may last while the target is not reached before :attr:`DriveStep.timed_out` is set.
+    may last while the target is not reached before :attr:`DriveStep.timed_out` is set;
+    ``torque_per_current`` is the ratio of the module docstring.
     """
 
     def __init__(
         self,
         node_id: int = DEFAULT_NODE_ID,
         *,
+        pdos: DrivePdos | None = None,
         increments_per_rev: int = DEFAULT_INCREMENTS_PER_REV,
         heartbeat_timeout_ns: int = 50 * MS,
         transition_timeout_ns: int = 100 * MS,
+        torque_per_current: float = 1.0,
     ) -> None:
-        super().__init__(node_id, load_od(node_id), heartbeat_timeout_ns)
+        pdos = pdos or drive_pdos(load_od(node_id))
+        super().__init__(node_id, pdos.tpdos, heartbeat_timeout_ns)
+        self.pdos = pdos
         self.scale = PositionScale(increments_per_rev)  # 0x6064/0x606C ↔ rad
         self.transition_timeout_ns = transition_timeout_ns
-        self.rpdo_cob_id = pdo_layout(load_od(node_id), Obj.RPDO1_COMM).cob_id
-        self._pack = RPDO1.codec.pack
+        self.torque_per_current = torque_per_current
+        self.rpdo_cob_id = pdos.rpdo.cob_id
+        self._pack = pdos.rpdo.codec.pack
+        self._status_at = locate(pdos.tpdos, Obj.STATUSWORD)
+        self._current_at = locate(pdos.tpdos, pdos.current_index)
+        self._position_at = locate(pdos.tpdos, Obj.POSITION_ACTUAL)
+        self._velocity_at = locate(pdos.tpdos, Obj.VELOCITY_ACTUAL)
+        self._sample_slot = max(self._status_at[0], self._current_at[0], self._position_at[0])
+        self._values = [(0,) * len(layout.objects) for layout in pdos.tpdos]  # per TPDO
         self._statusword = 0
         self._state = DriveState.UNKNOWN
-        self._current = 0
-        self._position = 0
-        self._velocity = 0
         self._t_ns = -1
         self._velocity_t_ns = -1
         self._samples = 0
@@ -116,14 +138,19 @@ class DriveHost(HostNode):
         One snapshot per received TPDO, however often it is read (the loop polls it).
         """
         if self._feedback is None:
+            values = self._values
+            (cs, cp), (ps, pp), (vs, vp) = self._current_at, self._position_at, self._velocity_at
+            current, position, velocity = values[cs][cp], values[ps][pp], values[vs][vp]
+            if self.torque_per_current != 1.0:
+                current = round(current / self.torque_per_current)
             self._feedback = DriveFeedback(
                 self._statusword,
                 self._state,
-                self._current,
-                self._position,
-                self._velocity,
-                self.scale.to_rad(self._position),
-                self.scale.to_rad(self._velocity),
+                current,
+                position,
+                velocity,
+                self.scale.to_rad(position),
+                self.scale.to_rad(velocity),
                 self._t_ns,
                 self._velocity_t_ns,
                 self._samples,
@@ -140,13 +167,15 @@ class DriveHost(HostNode):
         self._feedback = None
 
     def _on_tpdo(self, slot: int, values: tuple[int, ...], t_ns: int) -> None:
-        if slot == 0:
-            self._statusword, self._current, self._position = values
+        self._values[slot] = values
+        status_slot, status_pos = self._status_at
+        if slot == status_slot:
+            self._statusword = values[status_pos]
             self._state = state_of(self._statusword)
+        if slot == self._sample_slot:
             self._t_ns = t_ns
             self._samples += 1
-        else:
-            (self._velocity,) = values
+        if slot == self._velocity_at[0]:
             self._velocity_t_ns = t_ns
         self._feedback = None
 
@@ -227,8 +256,11 @@ class DriveHost(HostNode):
     # --- command ----------------------------------------------------------------------------
 
     def make_rpdo(self, target_torque_permille: float) -> can.Message:
-        """RPDO1 with the current controlword and the torque (‰ of rated, nearest integer,
-        saturated to INTEGER16, NaN → 0)."""
+        """The RPDO with the current controlword and the torque (‰ of rated current, sent as
+        ``torque_per_current`` × that in ‰ of rated torque: nearest integer, saturated to
+        INTEGER16, NaN → 0)."""
+        if self.torque_per_current != 1.0:
+            target_torque_permille *= self.torque_per_current
         torque = saturate_i16(target_torque_permille)
         return can.Message(
             arbitration_id=self.rpdo_cob_id,

@@ -3,10 +3,11 @@
 from __future__ import annotations
 
 from enum import IntEnum
-from functools import cache
 from pathlib import Path
 
-from canopen.objectdictionary import ObjectDictionary, import_od
+from canopen.objectdictionary import ObjectDictionary
+
+from drivers.cia301.dictionary import load_eds
 
 EDS_PATH = Path(__file__).with_name("sea_drive.eds")
 PROFILE = 402  # low 16 bits of 0x1000
@@ -60,7 +61,6 @@ class AbortConnectionOption(IntEnum):
     QUICK_STOP = 3
 
 
-@cache
 def load_od(node_id: int = DEFAULT_NODE_ID) -> ObjectDictionary:
     """The drive's object dictionary for ``node_id`` (parsed once per node id; read-only)."""
-    return import_od(str(EDS_PATH), node_id)
+    return load_eds(EDS_PATH, node_id)

@@ -3,10 +3,11 @@
 from __future__ import annotations
 
 from enum import IntEnum
-from functools import cache
 from pathlib import Path
 
-from canopen.objectdictionary import ObjectDictionary, import_od
+from canopen.objectdictionary import ObjectDictionary
+
+from drivers.cia301.dictionary import load_eds
 
 EDS_PATH = Path(__file__).with_name("link_encoder.eds")
 PROFILE = 406  # low 16 bits of 0x1000
@@ -30,7 +31,6 @@ class Obj(IntEnum):
     SPEED = 0x6030  # sub 1: increments/s
 
 
-@cache
 def load_od(node_id: int = DEFAULT_NODE_ID) -> ObjectDictionary:
     """The encoder's object dictionary for ``node_id`` (parsed once per node id; read-only)."""
-    return import_od(str(EDS_PATH), node_id)
+    return load_eds(EDS_PATH, node_id)
