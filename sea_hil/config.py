@@ -191,6 +191,10 @@ class CanConfig:
     heartbeat_timeout_ms: int = _f(300, lo=1, hi=65535)  # 0x1016: consumer time
     sdo_timeout_s: float = _f(0.5, **POSITIVE)
     feedback_timeout_s: float = _f(1.0, **POSITIVE)  # lockstep: wait for TPDOs this long
+    # EDS/DCF files of the devices (relative to the working directory); None: ours, shipped in
+    # drivers/ (cia402/sea_drive.eds, cia406/link_encoder.eds). The host plans its PDOs from them.
+    drive_eds: str | None = None
+    encoder_eds: str | None = None
 
 
 @dataclass(frozen=True)

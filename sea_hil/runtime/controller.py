@@ -24,14 +24,21 @@ from collections.abc import Callable
 from dataclasses import dataclass, field, replace
 
 import can
+from canopen.objectdictionary import ObjectDictionary
 
 from drivers.cia301.bringup import DeviceIdentity, send_nmt
+from drivers.cia301.dictionary import load_eds
 from drivers.cia301.heartbeat import HeartbeatProducer
 from drivers.cia301.nmt import NmtCommand, NmtState
+from drivers.cia402 import EDS_PATH as DRIVE_EDS
 from drivers.cia402 import DriveHost, DriveSetup, DriveState, DriveTarget, configure_drive
 from drivers.cia402 import load_od as drive_od
+from drivers.cia402.bringup import torque_per_current
+from drivers.cia402.pdo import drive_pdos
+from drivers.cia406 import EDS_PATH as ENCODER_EDS
 from drivers.cia406 import EncoderHost, EncoderSetup, configure_encoder
 from drivers.cia406 import load_od as encoder_od
+from drivers.cia406.pdo import encoder_pdos
 from drivers.errors import CanOpenError
 from sea_hil import build
 from sea_hil.config import Config
@@ -81,6 +88,18 @@ class RunResult:
     wall_s: float = 0.0
 
 
+@driver_errors()
+def device_dictionaries(cfg: Config) -> tuple[ObjectDictionary, ObjectDictionary]:
+    """The drive's and the encoder's dictionaries: ``can.drive_eds`` / ``can.encoder_eds``,
+    or ours. Raises ConfigError when a file cannot be read."""
+    c = cfg.can
+    drive = load_eds(c.drive_eds, c.drive_node) if c.drive_eds else drive_od(c.drive_node)
+    encoder = (
+        load_eds(c.encoder_eds, c.encoder_node) if c.encoder_eds else encoder_od(c.encoder_node)
+    )
+    return drive, encoder
+
+
 class ControllerNode:
     """Runs one scenario of ``cfg`` on ``bus`` against a CiA 402 drive and a CiA 406 encoder,
     on ``clocks`` (``clock.clocks_for``; in process ``session.in_process_pair``)."""
@@ -97,14 +116,20 @@ class ControllerNode:
             raise ValueError(f"clocks at {self.period_ns} ns, controller.period_s at "
                              f"{cfg.controller.period_s} s")  # fmt: skip
         hb_timeout = c.heartbeat_timeout_ms * MS
+        self.drive_od, self.encoder_od = device_dictionaries(cfg)
+        with driver_errors():  # an EDS that cannot carry the PDOs: ConfigError
+            drive_plan = drive_pdos(self.drive_od, c.drive_eds or DRIVE_EDS.name)
+            encoder_plan = encoder_pdos(self.encoder_od, c.encoder_eds or ENCODER_EDS.name)
         self.drive = DriveHost(
             c.drive_node,
+            pdos=drive_plan,
             increments_per_rev=cfg.encoders.motor_increments_per_rev,
             heartbeat_timeout_ns=hb_timeout,
             transition_timeout_ns=500 * MS,
         )
         self.encoder = EncoderHost(
             c.encoder_node,
+            pdos=encoder_plan,
             increments_per_rev=cfg.encoders.link_increments_per_rev,
             heartbeat_timeout_ns=hb_timeout,
         )
@@ -162,12 +187,16 @@ class ControllerNode:
             max_current_permille=round(s.current_limit_permille),
             increments_per_rev=self.cfg.encoders.motor_increments_per_rev,
         )
-        self.result.identities["drive"] = configure_drive(
-            link.sdo(c.drive_node, drive_od(c.drive_node), c.sdo_timeout_s), drive_setup
-        )
+        drive_sdo = link.sdo(c.drive_node, self.drive_od, c.sdo_timeout_s)
+        self.result.identities["drive"] = configure_drive(drive_sdo, drive_setup, self.drive_od)
+        if self.drive.pdos.torque_feedback:  # 0x6077 instead of 0x6078: ‰ torque → ‰ current
+            self.drive.torque_per_current = torque_per_current(
+                drive_sdo, self.drive_od, self.cfg.plant.torque_constant_nm_per_permille
+            )
         self.result.identities["encoder"] = configure_encoder(
-            link.sdo(c.encoder_node, encoder_od(c.encoder_node), c.sdo_timeout_s),
+            link.sdo(c.encoder_node, self.encoder_od, c.sdo_timeout_s),
             EncoderSetup(self.cfg.encoders.link_increments_per_rev, c.heartbeat_period_ms),
+            self.encoder_od,
         )
         # 0x1016 is set now: a heartbeat at once starts the drive's watch over us (CiA 301)
         link.heartbeat.restart(link.heartbeat.period_ns)
