@@ -94,19 +94,23 @@ def check_torque_mode(sdo: SdoAccess, od: ObjectDictionary) -> None:
 
 
 def configure_drive(
-    sdo: SdoAccess, setup: DriveSetup = DriveSetup(), od: ObjectDictionary | None = None
+    sdo: SdoAccess,
+    setup: DriveSetup = DriveSetup(),
+    od: ObjectDictionary | None = None,
+    source: str = "EDS",
 ) -> DeviceIdentity:
-    """Configure the drive described by ``od`` (default: our EDS); returns what it says about
-    itself.
+    """Configure the drive described by ``od`` (default: our EDS; ``source`` names it in
+    errors); returns what it says about itself.
 
     Raises ``NodeError`` (not a CiA 402 device, no cyclic synchronous torque, a refused step
     — ``SdoAborted`` — a wrong read-back or resolution), ``NodeTimeout`` (no answer),
-    ``BusIoError`` (bus failure), ``EdsError`` (``od`` cannot carry the host's PDOs).
+    ``BusIoError`` (bus failure), ``EdsError`` (``od`` cannot carry the host's PDOs; checked
+    after the drive's modes, so a drive without torque mode is refused as such).
     """
     od = load_od(sdo.node_id) if od is None else od
-    pdos = drive_pdos(od)
     identity = read_identity(sdo, PROFILE)
     check_torque_mode(sdo, od)
+    pdos = drive_pdos(od, source)
     run_steps(sdo, drive_configuration(setup, pdos))
     resolution = Obj.POSITION_ENCODER_RESOLUTION
     increments = read_optional(sdo, resolution, 1) if resolution in od else None

@@ -34,12 +34,13 @@ from drivers.cia402 import EDS_PATH as DRIVE_EDS
 from drivers.cia402 import DriveHost, DriveSetup, DriveState, DriveTarget, configure_drive
 from drivers.cia402 import load_od as drive_od
 from drivers.cia402.bringup import torque_per_current
+from drivers.cia402.pdo import OUR_PDOS as OUR_DRIVE_PDOS
 from drivers.cia402.pdo import drive_pdos
 from drivers.cia406 import EDS_PATH as ENCODER_EDS
 from drivers.cia406 import EncoderHost, EncoderSetup, configure_encoder
 from drivers.cia406 import load_od as encoder_od
 from drivers.cia406.pdo import encoder_pdos
-from drivers.errors import CanOpenError
+from drivers.errors import CanOpenError, EdsError
 from sea_hil import build
 from sea_hil.config import Config
 from sea_hil.cycle import CycleRecord
@@ -117,8 +118,14 @@ class ControllerNode:
                              f"{cfg.controller.period_s} s")  # fmt: skip
         hb_timeout = c.heartbeat_timeout_ms * MS
         self.drive_od, self.encoder_od = device_dictionaries(cfg)
+        self.drive_source = c.drive_eds or DRIVE_EDS.name
+        try:
+            drive_plan = drive_pdos(self.drive_od, self.drive_source)
+        except EdsError:
+            # bring_up's configure_drive raises it again (ConfigError), after refusing a drive
+            # without torque mode as such (0x6502, DeviceError); no PDO flows before that
+            drive_plan = OUR_DRIVE_PDOS
         with driver_errors():  # an EDS that cannot carry the PDOs: ConfigError
-            drive_plan = drive_pdos(self.drive_od, c.drive_eds or DRIVE_EDS.name)
             encoder_plan = encoder_pdos(self.encoder_od, c.encoder_eds or ENCODER_EDS.name)
         self.drive = DriveHost(
             c.drive_node,
@@ -188,7 +195,9 @@ class ControllerNode:
             increments_per_rev=self.cfg.encoders.motor_increments_per_rev,
         )
         drive_sdo = link.sdo(c.drive_node, self.drive_od, c.sdo_timeout_s)
-        self.result.identities["drive"] = configure_drive(drive_sdo, drive_setup, self.drive_od)
+        self.result.identities["drive"] = configure_drive(
+            drive_sdo, drive_setup, self.drive_od, self.drive_source
+        )
         if self.drive.pdos.torque_feedback:  # 0x6077 instead of 0x6078: ‰ torque → ‰ current
             self.drive.torque_per_current = torque_per_current(
                 drive_sdo, self.drive_od, self.cfg.plant.torque_constant_nm_per_permille
