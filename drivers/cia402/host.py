@@ -109,11 +109,12 @@ class DriveHost(HostNode):
         self.torque_per_current = torque_per_current
         self.rpdo_cob_id = pdos.rpdo.cob_id
         self._pack = pdos.rpdo.codec.pack
-        self._status_at = locate(pdos.tpdos, Obj.STATUSWORD)
+        self._status_slot, self._status_pos = locate(pdos.tpdos, Obj.STATUSWORD)
         self._current_at = locate(pdos.tpdos, pdos.current_index)
         self._position_at = locate(pdos.tpdos, Obj.POSITION_ACTUAL)
         self._velocity_at = locate(pdos.tpdos, Obj.VELOCITY_ACTUAL)
-        self._sample_slot = max(self._status_at[0], self._current_at[0], self._position_at[0])
+        self._velocity_slot = self._velocity_at[0]
+        self._sample_slot = max(self._status_slot, self._current_at[0], self._position_at[0])
         self._values = [(0,) * len(layout.objects) for layout in pdos.tpdos]  # per TPDO
         self._statusword = 0
         self._state = DriveState.UNKNOWN
@@ -168,14 +169,13 @@ class DriveHost(HostNode):
 
     def _on_tpdo(self, slot: int, values: tuple[int, ...], t_ns: int) -> None:
         self._values[slot] = values
-        status_slot, status_pos = self._status_at
-        if slot == status_slot:
-            self._statusword = values[status_pos]
+        if slot == self._status_slot:
+            self._statusword = values[self._status_pos]
             self._state = state_of(self._statusword)
         if slot == self._sample_slot:
             self._t_ns = t_ns
             self._samples += 1
-        if slot == self._velocity_at[0]:
+        if slot == self._velocity_slot:
             self._velocity_t_ns = t_ns
         self._feedback = None
 
