@@ -1,11 +1,13 @@
 """CiA 301 building blocks shared by the device profiles.
 
 Codecs (pure): :mod:`cob_id`, :mod:`nmt`, :mod:`sync`, :mod:`emcy`, :mod:`error_codes`,
-:mod:`sdo_codec`, :mod:`pdo_map`. State machines (pure, ``t_ns`` passed in):
+:mod:`sdo_codec`, :mod:`pdo_map` (layouts read from an EDS or planned from the objects
+wanted). State machines (pure, ``t_ns`` passed in):
 :mod:`heartbeat`, :mod:`sdo_client`, :mod:`sdo_server`. Node bases: :mod:`host_node`
 (controller's view), :mod:`device_node` (emulated device) on an :mod:`object_store`; both sort
 received frames by one rule, :mod:`routing`.
 Bus I/O (bring-up only, may block): :mod:`bus_sdo`, :mod:`bringup`, :mod:`bus_io`.
+Files: :mod:`dictionary` (EDS/DCF → object dictionary).
 """
 
 from drivers.cia301.bringup import DeviceIdentity, SdoExpect, SdoWrite, run_steps, send_nmt

@@ -1,7 +1,7 @@
 """CiA 402 SEA drive (cyclic synchronous torque): one EDS, host side and emulated device.
 
 - :mod:`objects` — the EDS (``sea_drive.eds``) and object indices.
-- :mod:`pdo` — RPDO1/TPDO1/TPDO2 codecs, laid out by the EDS.
+- :mod:`pdo` — the host's PDO plan for a dictionary (``drive_pdos``) and our EDS's codecs.
 - :mod:`state_machine` — statusword/controlword/transition tables.
 - :mod:`host` — :class:`DriveHost`, the controller's 1 kHz view.
 - :mod:`bringup` — SDO configuration before the loop.
@@ -12,7 +12,7 @@ from drivers.cia402.bringup import DriveSetup, configure_drive, drive_configurat
 from drivers.cia402.device import DrivePlant, EmulatedDrive
 from drivers.cia402.host import DriveFeedback, DriveHost, DriveStep
 from drivers.cia402.objects import EDS_PATH, AbortConnectionOption, Obj, load_od
-from drivers.cia402.pdo import DriveCommand, DriveStatus, DriveVelocity
+from drivers.cia402.pdo import DriveCommand, DrivePdos, DriveStatus, DriveVelocity, drive_pdos
 from drivers.cia402.state_machine import Controlword, DriveState, DriveTarget, state_of
 
 __all__ = [
@@ -22,6 +22,7 @@ __all__ = [
     "DriveCommand",
     "DriveFeedback",
     "DriveHost",
+    "DrivePdos",
     "DrivePlant",
     "DriveSetup",
     "DriveState",
@@ -33,6 +34,7 @@ __all__ = [
     "Obj",
     "configure_drive",
     "drive_configuration",
+    "drive_pdos",
     "load_od",
     "state_of",
 ]
