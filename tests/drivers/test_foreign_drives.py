@@ -10,6 +10,7 @@ with it and torque actual 0x6077 instead of current actual 0x6078 (torque drive)
 
 from __future__ import annotations
 
+import dataclasses
 import json
 from collections.abc import Callable, Iterator
 from contextlib import contextmanager
@@ -29,10 +30,15 @@ from drivers.cia301.sdo_codec import AbortCode, SdoAborted
 from drivers.cia402 import DriveHost, load_od
 from drivers.cia402.bringup import torque_per_current
 from drivers.cia402.pdo import drive_pdos
+from drivers.cia406 import EDS_PATH as ENCODER_EDS
 from drivers.cia406 import EmulatedEncoder
+from drivers.cia406.pdo import OUR_PDOS as ENCODER_PDOS
+from drivers.cia406.pdo import encoder_pdos
 from drivers.errors import EdsError
 from sea_hil.cli import main
 from sea_hil.cli.common import EXIT_BUS, EXIT_OK, EXIT_USAGE
+from sea_hil.config import CanConfig, Config
+from sea_hil.runtime.controller import device_dictionaries
 
 EDS = Path(__file__).with_name("eds")
 TORQUE_DRIVE, POSITION_DRIVE = EDS / "torque_drive.eds", EDS / "position_drive.eds"
@@ -185,3 +191,14 @@ def test_an_eds_that_cannot_be_read_is_a_config_error(  # type: ignore[no-untype
 ) -> None:
     assert run_cli(tmp_path, channel, tmp_path / "absent.eds") == EXIT_USAGE
     assert "no such EDS/DCF file" in capsys.readouterr().err
+
+
+def test_config_names_the_encoder_dictionary_too() -> None:
+    cfg = dataclasses.replace(
+        Config(), can=dataclasses.replace(CanConfig(), encoder_eds=str(ENCODER_EDS), encoder_node=5)
+    )
+    drive_od, encoder_od = device_dictionaries(cfg)
+    assert drive_od is load_od(1)
+    pdos = encoder_pdos(encoder_od)
+    assert [t.cob_id for t in pdos.tpdos] == [0x185]  # $NODEID of the configured node
+    assert [t.entries for t in pdos.tpdos] == [t.entries for t in ENCODER_PDOS.tpdos]
