@@ -18,6 +18,7 @@ buffer full) fails the test with that cause, not as a missing frame.
 
 from __future__ import annotations
 
+import functools
 import itertools
 import json
 import os
@@ -25,6 +26,7 @@ import shutil
 import signal
 import subprocess
 import sys
+import tempfile
 import threading
 import time
 from collections.abc import Iterator, Sequence
@@ -164,7 +166,10 @@ class Backend:
         )
 
     def run_json(self, *args: str) -> tuple[int, dict[str, Any]]:
-        done = self.sea_hil("run", "--bus", self.bus, "--json", "--no-log", *args)
+        """``sea-hil run --json``; in the VM with supervision times for a TCG guest first
+        (``vm_supervision_args``; a test's own ``--config`` comes later and wins)."""
+        done = self.sea_hil("run", "--bus", self.bus, "--json", "--no-log",
+                            *vm_supervision_args(), *args)  # fmt: skip
         assert done.stdout.strip(), f"no JSON from run: {done.stderr}"
         return done.returncode, json.loads(done.stdout)
 
@@ -185,6 +190,19 @@ class Backend:
     def close(self) -> None:
         for p in self.procs:
             p.stop(signal.SIGKILL if p.popen.poll() is None else signal.SIGTERM)
+
+
+@functools.cache
+def vm_supervision_args() -> tuple[str, ...]:
+    """Under TCG on a loaded host a process can stall for longer than the 300 ms heartbeat
+    consumer time and the 1 s lockstep feedback timeout (seen in CI: a lockstep run tripped
+    ``drive heartbeat lost`` while the host ran other work); the VM tier tests protocol and
+    bit-exactness, so it supervises with times 20× longer. Outside the VM: nothing."""
+    if not IN_VM:
+        return ()
+    path = Path(tempfile.mkdtemp(prefix="sea-hil-vm-")) / "supervision.yaml"
+    path.write_text("can:\n  heartbeat_timeout_ms: 6000\n  feedback_timeout_s: 20.0\n")
+    return ("--config", str(path))
 
 
 def probe_candump(p: Proc, timeout_s: float) -> None:
