@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import math
 
+from sea_hil.approach import FirstMotion, first_motion
 from sea_hil.config import Config
 from sea_hil.control.base import Controller, NominalPlant, Timing
 from sea_hil.control.l1rrc import L1Params, L1RrcController
@@ -15,7 +16,7 @@ from sea_hil.safety.collision import CollisionMonitor, CollisionParams, Detector
 from sea_hil.safety.guard import Guard
 from sea_hil.safety.limiter import CurrentLimiter
 from sea_hil.safety.watchdog import Watchdog, WatchdogLimits
-from sea_hil.trajectory import Reference, reference
+from sea_hil.trajectory import Reference, reference, start_rad
 
 
 def nominal_plant(cfg: Config) -> NominalPlant:
@@ -156,14 +157,37 @@ def make_collision_monitor(cfg: Config, realtime: bool = False) -> CollisionMoni
     )
 
 
+def reference_limits_rad(cfg: Config) -> tuple[float, float]:
+    """The soft limits of q_d, rad: the trip limits less ``safety.reference_margin_deg``."""
+    s = cfg.safety
+    return (math.radians(s.link_min_deg + s.reference_margin_deg),
+            math.radians(s.link_max_deg - s.reference_margin_deg))  # fmt: skip
+
+
+def make_first_motion(cfg: Config, measured_rad: float) -> FirstMotion | None:
+    """The approach from the link's measured position at enable to the scenario's start
+    (``cfg.approach``), clamped to the soft limits; None: already there (or ``start_deg:
+    measured``), the scenario runs at once."""
+    a = cfg.approach
+    lo, hi = reference_limits_rad(cfg)
+    start = min(max(start_rad(cfg.scenario, measured_rad), lo), hi)
+    tolerance, speed = math.radians(a.tolerance_deg), math.radians(a.speed_dps)
+    return first_motion(measured_rad, start, tolerance, speed, math.radians(a.accel_dps2),
+                        a.dwell_s)  # fmt: skip
+
+
 def make_cycle(cfg: Config, realtime: bool = False, ref: Reference | None = None) -> ControlCycle:
     """The control cycle of ``cfg`` (controller, guard, reference), as every run steps it:
     ``sim``, ``run``, replay, the benchmarks and the tests. ``realtime`` judges stale
-    feedback by time (``make_guard``); ``ref`` replaces the scenario's reference (replay)."""
+    feedback by time (``make_guard``); ``ref`` replaces the scenario's reference (replay).
+    ``start_deg: measured`` starts at ``plant.initial_position_deg`` (where ``sim``'s link
+    is); a run over CAN replaces the reference once it has measured the link."""
+    initial = math.radians(cfg.plant.initial_position_deg)
     return ControlCycle(
         make_controller(cfg),
         make_guard(cfg, realtime=realtime),
-        reference(cfg.scenario) if ref is None else ref,
+        reference(cfg.scenario, initial) if ref is None else ref,
         round(cfg.controller.period_s * 1e9),
         cfg.plant.spring_stiffness_nm_per_rad,
+        reference_limits_rad(cfg),
     )

@@ -1,9 +1,9 @@
 """Configuration: YAML → frozen dataclasses, strict and validated.
 
 A file may hold any subset of the top-level sections (``plant``, ``encoders``, ``controller``,
-``safety``, ``scenario``, ``can``, ``bus``); what it leaves out keeps the defaults, which are the
-paper's Table 1 and the bench defaults of DESIGN.md. Unknown keys, wrong types and
-out-of-range values raise :class:`~sea_hil.errors.ConfigError` naming the file and the key
+``safety``, ``scenario``, ``approach``, ``can``, ``bus``); what it leaves out keeps the
+defaults, which are the paper's Table 1 and the bench defaults of DESIGN.md. Unknown keys,
+wrong types and out-of-range values raise :class:`~sea_hil.errors.ConfigError` naming the file and the key
 path, e.g. ``config/x.yaml: plant.motor_inertia_kg_m2: must be > 0, got -0.3``.
 """
 
@@ -112,8 +112,13 @@ class SafetyConfig:
     deadline_tolerance_us: float = _f(10_000.0, **POSITIVE)  # later than this: a miss
     overrun_streak_cycles: int = _f(20, lo=1, hi=100000)
     max_deflection_deg: float = _f(30.0, **POSITIVE)  # |θ − q|
-    link_min_deg: float = -200.0
-    link_max_deg: float = 200.0
+    # Trip limits of the link (q from hanging down). ±135°: 45° past horizontal on either
+    # side, short of upright (±180°), where gravity no longer pulls the link back and a bench
+    # arm meets its end stops; the paper's scenarios (0 → 90°) stay well inside.
+    link_min_deg: float = _f(-135.0, lo=-360.0, hi=360.0)
+    link_max_deg: float = _f(135.0, lo=-360.0, hi=360.0)
+    # q_d is clamped this far inside the trip limits (so a reference never trips the run)
+    reference_margin_deg: float = _f(5.0, lo=0.0, hi=90.0)
     max_link_speed_dps: float = _f(1500.0, **POSITIVE)
     # Frozen encoder: one position bit-identical this many fresh cycles while the other moved
     frozen_feedback_cycles: int = _f(20, lo=2, hi=100000)
@@ -169,10 +174,23 @@ class FaultsConfig:
 
 
 @dataclass(frozen=True)
+class ApproachConfig:
+    """Safe first motion (sea_hil/approach.py): where the link rests farther than
+    ``tolerance_deg`` from the scenario's start at enable, hold it there for ``dwell_s``, move
+    to the start at most at ``speed_dps`` and ``accel_dps2``, hold for ``dwell_s``, then run."""
+
+    speed_dps: float = _f(30.0, lo=0.0, hi=360.0, open_lo=True)  # peak reference speed, °/s
+    accel_dps2: float = _f(60.0, lo=0.0, hi=3600.0, open_lo=True)  # peak reference accel., °/s²
+    tolerance_deg: float = _f(0.5, lo=0.0, hi=10.0)  # closer than this: no approach, °
+    dwell_s: float = _f(0.5, lo=0.0, hi=60.0)  # hold before and after the move, s
+
+
+@dataclass(frozen=True)
 class ScenarioConfig:
     trajectory: TrajectoryKind = "step"
     target_deg: float = _f(90.0, lo=-180.0, hi=180.0)  # step/ramp end point, sine amplitude
-    start_deg: float = _f(0.0, lo=-180.0, hi=180.0)  # q_d before the step
+    # q_d before the step (sine centre), °; "measured": where the link is at enable
+    start_deg: float | Literal["measured"] = _f(0.0, lo=-180.0, hi=180.0)
     step_time_s: float = _f(0.0, **NONNEG)
     ramp_speed_dps: float = _f(90.0, **POSITIVE)
     sine_frequency_hz: float = _f(0.5, **POSITIVE)
@@ -210,6 +228,7 @@ class Config:
     safety: SafetyConfig = field(default_factory=SafetyConfig)
     collision: CollisionConfig = field(default_factory=CollisionConfig)
     scenario: ScenarioConfig = field(default_factory=ScenarioConfig)
+    approach: ApproachConfig = field(default_factory=ApproachConfig)
     can: CanConfig = field(default_factory=CanConfig)
     bus: BusConfig = field(default_factory=BusConfig)
     faults: FaultsConfig = field(default_factory=FaultsConfig)
@@ -404,6 +423,9 @@ def validate(cfg: Config, source: str) -> Config:
         )
     if s.link_min_deg >= s.link_max_deg:
         raise ConfigError(f"{source}: safety.link_min_deg: must be below safety.link_max_deg")
+    if 2.0 * s.reference_margin_deg >= s.link_max_deg - s.link_min_deg:
+        raise ConfigError(f"{source}: safety.reference_margin_deg: leaves no room between "
+                          f"safety.link_min_deg and safety.link_max_deg")
     if c.kind != "rrc" and not lowpass_is_stable(c.l1.filter_T_s, c.l1.adaptive_gain):
         raise ConfigError(
             f"{source}: controller.l1.adaptive_gain: C(s) is unstable unless K_a < 8/(9T) = "

@@ -10,6 +10,7 @@ import math
 from dataclasses import dataclass
 from typing import Any
 
+from sea_hil.approach import FirstMotion, Phase
 from sea_hil.control.base import Controller
 from sea_hil.safety.guard import Guard, Health, SafeCommand
 from sea_hil.safety.watchdog import FaultReason
@@ -56,6 +57,8 @@ class CycleRecord:
     fresh: bool  # feedback for this cycle arrived
     estimates: Estimates
     safe: SafeCommand
+    phase: str = Phase.SCENARIO.value  # hold, approach, settle (the first motion), scenario
+    reference_clamped: bool = False  # q_d was beyond a soft limit and clamped to it
 
     # --- flat view: the fields of the recorder's /sea/state channel (STATE_FIELDS) ---------
     @property
@@ -138,7 +141,13 @@ class CycleRecord:
 
 
 class ControlCycle:
-    """Controller plus guard plus reference, stepped once per sample."""
+    """Controller plus guard plus reference, stepped once per sample.
+
+    A run that does not start at the scenario's start first runs a ``FirstMotion``
+    (``begin``): the reference is then the approach's, and the scenario's t = 0 is the first
+    sample of its phase, where the controller's state is reset at the measured position.
+    q_d is clamped to ``reference_limits_rad`` (the soft limits) in every phase.
+    """
 
     def __init__(
         self,
@@ -147,19 +156,44 @@ class ControlCycle:
         reference: Reference,
         period_ns: int,
         spring_nm_per_rad: float,
+        reference_limits_rad: tuple[float, float] = (-math.inf, math.inf),
     ) -> None:
         self.controller = controller
         self.guard = guard
         self.reference = reference
         self.period_ns = period_ns
+        self.reference_limits_rad = reference_limits_rad
         self._kf = spring_nm_per_rad
         self._last_torque = 0.0
         self._held: tuple[float, float] = (0.0, 0.0)
+        self.phase = Phase.SCENARIO
+        self.motion: FirstMotion | None = None
+        self.scenario_t0_ns = 0  # sample time of the scenario's t = 0, ns since the run's start
 
     def reset(self) -> None:
         self.controller.reset()
         self.guard.reset()
         self._last_torque = 0.0
+        self.phase, self.motion, self.scenario_t0_ns = Phase.SCENARIO, None, 0
+
+    def begin(self, motion: FirstMotion, q_rad: float, theta_rad: float) -> None:
+        """Run ``motion`` first, from the measured (q, θ) at enable (the run's t = 0): the
+        controller starts there, holding the link."""
+        self.motion, self.phase = motion, Phase.HOLD
+        self.controller.reset(at=(q_rad, theta_rad))
+
+    def _reference(self, t_ns: int, q_rad: float, theta_rad: float) -> float:
+        """q_d of the sample at ``t_ns`` (before the soft limits); advances the phase."""
+        motion = self.motion
+        if motion is not None:
+            phase = motion.phase(t_ns * 1e-9)
+            if phase is not Phase.SCENARIO:
+                self.phase = phase
+                return motion.reference(t_ns * 1e-9)
+            # the scenario as written, from a controller reset where the link now rests
+            self.motion, self.phase, self.scenario_t0_ns = None, Phase.SCENARIO, t_ns
+            self.controller.reset(at=(q_rad, theta_rad))
+        return self.reference((t_ns - self.scenario_t0_ns) * 1e-9)
 
     def step(
         self,
@@ -180,7 +214,10 @@ class ControlCycle:
             self._held = (q_rad, theta_rad)
         else:
             q_rad, theta_rad = self._held
-        q_d = self.guard.reference(self.reference(t_ns * 1e-9))  # collision reaction: clamp
+        wanted = self._reference(t_ns, q_rad, theta_rad)
+        lo, hi = self.reference_limits_rad
+        q_d = min(max(wanted, lo), hi)
+        q_d = self.guard.reference(q_d)  # collision reaction: clamp
         obs = Observation(
             t_ns, q_rad, theta_rad, q_d, current_permille, self._last_torque, health.fresh
         )
@@ -200,6 +237,8 @@ class ControlCycle:
             health.fresh,
             estimates,
             safe,
+            self.phase.value,
+            not lo <= wanted <= hi,
         )
 
 

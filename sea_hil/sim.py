@@ -23,6 +23,7 @@ from sea_hil.cycle import CycleRecord
 from sea_hil.metrics import StepSpec, run_metrics
 from sea_hil.model.encoder import quantise
 from sea_hil.safety.guard import Health
+from sea_hil.trajectory import start_rad
 
 
 @dataclass
@@ -39,7 +40,7 @@ class SimResult:
 def step_spec(cfg: Config) -> StepSpec:
     sc = cfg.scenario
     return StepSpec(
-        math.radians(sc.start_deg),
+        start_rad(sc, math.radians(cfg.plant.initial_position_deg)),
         math.radians(sc.target_deg),
         sc.step_time_s,
         is_step=sc.trajectory in ("step", "ramp"),

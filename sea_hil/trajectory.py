@@ -80,9 +80,15 @@ def from_csv(path: str | Path) -> Reference:
     return q_d
 
 
-def reference(sc: ScenarioConfig) -> Reference:
-    """The reference the scenario asks for."""
-    a, b = math.radians(sc.start_deg), math.radians(sc.target_deg)
+def start_rad(sc: ScenarioConfig, measured_rad: float) -> float:
+    """The scenario's start: ``start_deg``, or ``measured_rad`` for ``start_deg: measured``."""
+    return measured_rad if sc.start_deg == "measured" else math.radians(sc.start_deg)
+
+
+def reference(sc: ScenarioConfig, measured_rad: float = 0.0) -> Reference:
+    """The reference the scenario asks for; ``measured_rad``: the link position at enable
+    (the start of ``start_deg: measured``)."""
+    a, b = start_rad(sc, measured_rad), math.radians(sc.target_deg)
     if sc.trajectory == "step":
         return step(a, b, sc.step_time_s)
     if sc.trajectory == "ramp":

@@ -62,15 +62,23 @@ class Controller(ABC):
         )
         self._last = Estimates(0.0, 0.0, 0.0, NAN, (NAN, NAN, NAN), (NAN, NAN, NAN, NAN), 0.0, 0.0)
 
-    def reset(self) -> None:
-        """Forget all history, as at power-up."""
-        self._dq.reset()
-        self._dtheta.reset()
-        self._dob.reset()
+    def reset(self, at: tuple[float, float] | None = None) -> None:
+        """Forget all history, as at power-up (``at`` None).
+
+        ``at`` = the measured (q, θ), rad, of a link at rest: start there, holding it with
+        the reference q_d = q: speeds zero, the DOb at the spring torque K_f·(θ − q) (what
+        holds the motor at rest; also taken as the torque that acted until now, which a brake
+        or the last commands supplied), the law's own state at its equilibrium.
+        """
+        q, theta = at if at is not None else (None, None)
+        self._dq.reset(q)
+        self._dtheta.reset(theta)
+        spring_nm = 0.0 if at is None else self.plant.spring_nm_per_rad * (at[1] - at[0])
+        self._dob.reset(spring_nm)
         self._prev_t_ns = None
         n = self.timing.actuation_delay_cycles
-        self._torque_history = deque([0.0] * n, maxlen=n or None)
-        self._reset_law()
+        self._torque_history = deque([spring_nm] * n, maxlen=n or None)
+        self._reset_law(at)
 
     def step(self, obs: Observation) -> TorqueRequest:
         """One control period: observation at sample k → motor torque command (N·m)."""
@@ -106,8 +114,8 @@ class Controller(ABC):
         """Motor acceleration (u, u1, u2) in rad/s² for this sample."""
 
     @abstractmethod
-    def _reset_law(self) -> None:
-        """Reset the law's own state."""
+    def _reset_law(self, at: tuple[float, float] | None) -> None:
+        """Reset the law's own state: cold, or at rest at ``at`` = (q, θ) holding q_d = q."""
 
     def _estimates(
         self, dq: float, dtheta: float, tau_dob: float, u1: float, u2: float

@@ -19,8 +19,10 @@ class BackwardDifference:
         self._prev: float | None = None
         self._v = 0.0
 
-    def reset(self) -> None:
-        self._prev = None
+    def reset(self, at: float | None = None) -> None:
+        """Forget the history; ``at``: a position (rad) the next sample is differenced with
+        (at rest there), None: the next sample gives zero speed."""
+        self._prev = at
         self._v = 0.0
 
     def update(self, position: float, dt_s: float | None = None) -> float:
@@ -55,9 +57,10 @@ class DisturbanceObserver:
         self._w = 0.0
         self.estimate_nm = 0.0
 
-    def reset(self) -> None:
-        self._w = 0.0
-        self.estimate_nm = 0.0
+    def reset(self, estimate_nm: float = 0.0) -> None:
+        """Start from ``estimate_nm`` (N·m) with the motor at rest."""
+        self._w = estimate_nm
+        self.estimate_nm = estimate_nm
 
     def update(self, torque_nm: float, speed_rad_s: float) -> float:
         """Advance one period; returns τ̂_DOb (N·m) valid for the next command."""

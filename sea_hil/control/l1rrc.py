@@ -69,11 +69,13 @@ class L1RrcController(Controller):
         self._gc_gain = (self.gains.K_p / K_f + self.gains.K_r) if gc else 0.0
         # known gravity input of the predictor, per N·m of G(q): −G/J_a on q̈, u_g on θ̈
         gravity_input = np.array([0.0, -1.0 / J_a, 0.0, self._gc_gain]) if gc else np.zeros(4)
+        predictor = design.zoh(A_m, np.eye(4), T_s)
+        self._phi = predictor[1]  # Φ of the predictor (for ``_equilibrium``)
         self._W = sample_map(
             K=design.state_feedback(self.gains, K_f),
             K_g=self.K_g,
             M=design.adaptation_matrix(A_m, T_s),
-            predictor=design.zoh(A_m, np.eye(4), T_s),
+            predictor=predictor,
             filter_=design.zoh(A_c, B_c, T_s),
             C_z=C_c,
             gravity_input=gravity_input,
@@ -84,11 +86,35 @@ class L1RrcController(Controller):
         self._sigma: tuple[float, ...] = (0.0,) * 4
         self._x_hat_k: tuple[float, ...] = (0.0,) * 4
 
-    def _reset_law(self) -> None:
+    def _reset_law(self, at: tuple[float, float] | None) -> None:
         self._x_hat = (0.0,) * 4
         self._z = (0.0,) * 4
         self._sigma = (0.0,) * 4
         self._started = False
+        if at is not None:
+            self._x_hat, self._z, self._sigma = self._equilibrium(*at)
+            self._started = True
+
+    def _equilibrium(
+        self, q: float, theta: float
+    ) -> tuple[tuple[float, ...], tuple[float, ...], tuple[float, ...]]:
+        """(x̂, z, d̂) at rest at x = (q, 0, θ, 0) with q_d = q held and a zero command u (the
+        DOb holds the spring torque), so the adaptive part starts at its holding value
+        instead of learning the load again.
+
+        With x held, x̂_{k+1} = A_d·x + Φ(g·G − e₃·y) depends on y alone, and any constant y
+        is a fixed point of the adaptive loop (d̂ absorbs it); u = 0 fixes y = u1 + u_g.
+        """
+        W = self._W
+        x = np.array([q, 0.0, theta, 0.0])
+        grav = self.plant.gravity_nm(q) if self._gc_gain else 0.0
+        y = float(W[_U1, _X] @ x) + self._gc_gain * grav
+        phi_e3 = self._phi[:, 3]
+        x_hat = W[_XN, _XH] @ x + W[_XN, _G] * grav - phi_e3 * y
+        x_err = x_hat - x
+        sigma = W[_D, _XT] @ x_err
+        z = np.linalg.solve(np.eye(4) - W[_ZN, _Z], W[_ZN, _XT] @ x_err + W[_ZN, _QD] * q)
+        return tuple(x_hat.tolist()), tuple(z.tolist()), tuple(sigma.tolist())
 
     def _acceleration(
         self, obs: Observation, dq: float, dtheta: float

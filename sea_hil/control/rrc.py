@@ -20,8 +20,8 @@ class RrcController(Controller):
         super().__init__(plant, timing)
         self.gains = RrcGains.from_plant(plant.link_inertia_kg_m2, plant.spring_nm_per_rad)
 
-    def _reset_law(self) -> None:
-        pass
+    def _reset_law(self, at: tuple[float, float] | None) -> None:
+        pass  # memoryless: at rest at (q, θ) with q_d = q its command is already the holding one
 
     def _acceleration(
         self, obs: Observation, dq: float, dtheta: float

@@ -8,6 +8,7 @@ joint states (/sea/joint_states), and frames (/sea/can). Events are also kept in
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 
 from sea_hil.cycle import CycleRecord, trip_text
@@ -43,6 +44,8 @@ class CycleLogger:
         self.channels: SeaChannels | None = None if sink is None else add_sea_channels(sink)
         self.events: list[str] = []
         self._tripped = False
+        self._phase = "scenario"  # a run without a first motion logs no phase event
+        self._clamped = False
 
     @property
     def logs_frames(self) -> bool:
@@ -56,7 +59,16 @@ class CycleLogger:
             self.sink.put(self.channels.events, t, LogEvent(t, int(level), text))
 
     def cycle_events(self, rec: CycleRecord) -> None:
-        """The events of one cycle: the trip (once, when it latches), a collision transition."""
+        """The events of one cycle: a phase change, the reference clamped at a soft limit
+        (once), the trip (once, when it latches), a collision transition."""
+        if rec.phase != self._phase:
+            self._phase = rec.phase
+            self.event(rec.t_ns, LogLevel.INFO, f"phase {rec.phase} from t = {rec.t_s:.3f} s")
+        if rec.reference_clamped and not self._clamped:
+            self._clamped = True
+            self.event(rec.t_ns, LogLevel.WARNING,
+                       f"reference beyond a soft limit: q_d clamped to "
+                       f"{math.degrees(rec.q_d_rad):.2f}°")  # fmt: skip
         st = rec.safe.status
         if st.reason is not None and not self._tripped:
             self._tripped = True

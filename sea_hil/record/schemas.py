@@ -88,6 +88,8 @@ STATE_FIELDS: tuple[Field, ...] = (
     Field("fresh", _B, "new feedback arrived for this cycle (false: the last sample is held)"),
     Field("torque_request_nm", _N, "the controller's motor torque command before limits, N·m"),
     Field("torque_cmd_nm", _N, "the motor torque sent after the safety limits, N·m"),
+    Field("phase", _S, "run phase: hold, approach, settle (the first motion) or scenario"),
+    Field("reference_clamped", _B, "q_d was beyond a soft limit and clamped to it"),
 )
 
 #: ``/sea/timing``: one record per control cycle.

@@ -29,6 +29,7 @@ from sea_hil.report.summary import (
     CycleSignals,
     Outcome,
     fault_of_reason,
+    scenario_cycles,
     timing_of,
 )
 from sea_hil.runtime.timing import TimingStats
@@ -88,13 +89,16 @@ class RunLog:
             if reason is not None:
                 faults = [fault_of_reason(str(reason), int(s["cycle"]), int(s["t_ns"]))]
                 break
+        t_ns = self.t_ns()
+        i, t0 = scenario_cycles([str(s.get("phase", "scenario")) for s in self.states], t_ns)
         return CycleSignals(
-            self.t_ns(),
-            self.column("q_rad"),
-            self.column("q_d_rad"),
-            self.column("dq_rad_s"),
-            self.column("current_cmd_permille"),
+            [t - t0 for t in t_ns[i:]],
+            self.column("q_rad")[i:],
+            self.column("q_d_rad")[i:],
+            self.column("dq_rad_s")[i:],
+            self.column("current_cmd_permille")[i:],
             faults,
+            t0 * 1e-9 if i else None,
         )
 
     def timing_stats(self) -> TimingStats | None:

@@ -49,17 +49,30 @@ class CycleSignals:
     dq_rad_s: Sequence[float]
     current_cmd_permille: Sequence[float]
     faults: list[dict[str, Any]]  # the latched fault (at most one), as ``sim.faults_of``
+    approach_s: float | None = None  # the first motion's length (the scenario's t = 0), s
+
+
+def scenario_cycles(phases: Sequence[str], t_ns: Sequence[int]) -> tuple[int, int]:
+    """(index of the scenario's first cycle, its t_ns): metrics count from there; (0, 0)
+    when the run has no first motion (or never reached the scenario)."""
+    for i, phase in enumerate(phases):
+        if phase == "scenario":
+            return i, t_ns[i]
+    return 0, 0
 
 
 def signals_of_records(records: Sequence[CycleRecord]) -> CycleSignals:
-    """The signals of a live run (or ``sim``)."""
+    """The signals of a live run (or ``sim``), from the scenario's t = 0."""
+    i, t0 = scenario_cycles([r.phase for r in records], [r.t_ns for r in records])
+    scen = records[i:]
     return CycleSignals(
-        [r.t_ns for r in records],
-        [r.q_rad for r in records],
-        [r.q_d_rad for r in records],
-        [r.estimates.dq_rad_s for r in records],
-        [r.safe.current_permille for r in records],
+        [r.t_ns - t0 for r in scen],
+        [r.q_rad for r in scen],
+        [r.q_d_rad for r in scen],
+        [r.estimates.dq_rad_s for r in scen],
+        [r.safe.current_permille for r in scen],
         faults_of(list(records)),
+        t0 * 1e-9 if i else None,
     )
 
 
@@ -174,6 +187,8 @@ def run_summary_of(
     if outcome.mode == "sim":
         m["peak_contact_torque_nm"] = outcome.peak_contact_torque_nm
         return m
+    if signals.approach_s is not None:
+        m["approach_s"] = signals.approach_s  # the scenario started this long after enable
     m["mode"] = outcome.mode
     m["exit"] = outcome.exit_reason
     m["bus"] = {"cyclic_bus_load_pct": round(cyclic_bus_load_pct(cfg), 2),

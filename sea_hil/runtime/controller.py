@@ -19,6 +19,7 @@ safety trip is not an exception: it ends the run with ``RunResult.fault`` set.
 from __future__ import annotations
 
 import gc
+import math
 import time
 from collections.abc import Callable
 from dataclasses import dataclass, field, replace
@@ -33,6 +34,7 @@ from drivers.cia402 import load_od as drive_od
 from drivers.cia406 import EncoderHost, EncoderSetup, configure_encoder
 from drivers.cia406 import load_od as encoder_od
 from sea_hil import build
+from sea_hil.approach import FirstMotion
 from sea_hil.config import Config
 from sea_hil.cycle import CycleRecord
 from sea_hil.errors import BusError, FeedbackTimeout
@@ -46,6 +48,7 @@ from sea_hil.runtime.link import Link, LinkSample
 from sea_hil.runtime.timing import TimingStats
 from sea_hil.safety.guard import Health
 from sea_hil.safety.watchdog import Trip
+from sea_hil.trajectory import reference
 
 MS = 1_000_000
 ENABLE_TIMEOUT_NS = 2_000 * MS  # bring-up: OPERATION ENABLED within 2 s
@@ -78,6 +81,7 @@ class RunResult:
     identities: dict[str, DeviceIdentity] = field(default_factory=dict)
     events: list[str] = field(default_factory=list)
     wall_s: float = 0.0
+    first_motion: FirstMotion | None = None  # the approach run before the scenario, if any
 
 
 class ControllerNode:
@@ -223,6 +227,8 @@ class ControllerNode:
             wake_err_ns = clocks.wait_cycle(k) if k else 0
             sample = link.cycle(self._feedback_wait_ns()) if k else link.first_cycle()
             t_fb = clocks.supervision_ns()
+            if k == 0:
+                n_cycles += self._first_motion()
             health = self.health(t_fb, sample.complete, overrun)
             rec = self._step(k, sample, health)
             if rec.safe.quick_stop and latched_at is None:
@@ -245,6 +251,30 @@ class ControllerNode:
         clocks.end_run()
         res.wall_s = time.perf_counter() - wall_start
         return res
+
+    def _first_motion(self) -> int:
+        """At enable: start from the measured link position (``approach.py``); returns the
+        cycles the first motion adds before the scenario's t = 0 (0: none)."""
+        q, theta = self.encoder.feedback.position_rad, self.drive.feedback.position_rad
+        sc, cycle = self.cfg.scenario, self.cycle
+        if sc.start_deg == "measured":
+            cycle.reference = reference(sc, q)
+            cycle.controller.reset(at=(q, theta))
+            self.log.event(0, LogLevel.INFO, f"scenario starts where the link is: "
+                                             f"{math.degrees(q):.2f}°")  # fmt: skip
+            return 0
+        motion = build.make_first_motion(self.cfg, q)
+        if motion is None:
+            return 0
+        self.result.first_motion = motion
+        cycle.begin(motion, q, theta)
+        a, p = self.cfg.approach, motion.profile
+        self.log.event(0, LogLevel.INFO, (
+            f"first motion: link at {math.degrees(q):.2f}°, scenario starts at "
+            f"{math.degrees(motion.start_rad):.2f}°: hold {a.dwell_s:g} s, approach "
+            f"{p.duration_s:.3f} s (≤ {a.speed_dps:g} °/s, ≤ {a.accel_dps2:g} °/s²), "
+            f"settle {a.dwell_s:g} s"))  # fmt: skip
+        return math.ceil(motion.approach_s * 1e9 / self.period_ns - 1e-6)
 
     def _cycles(self) -> int:
         duration = self.opt.duration_s
