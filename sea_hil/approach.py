@@ -123,3 +123,12 @@ def first_motion(
         return None
     return FirstMotion(measured_rad, plan(measured_rad, start_rad, speed_rad_s, accel_rad_s2),
                        dwell_s)  # fmt: skip
+
+
+def hold_bound_rad(gravity_torque_nm: float, spring_nm_per_rad: float, q_rad: float) -> float:
+    """How far the link may move while held at enable at ``q_rad``, rad: a tenth of the
+    spring's static deflection under gravity, 0.1·G0·sin q / K_f (0.26° at 40° on the paper's
+    plant). The hold is thus at least ten times stiffer than the bare spring; a controller
+    that started cold (L1-RRC without gravity compensation, σ̂ = 0) would sag by
+    5·G0·sin q / K_f (13° at 40°) until its adaptation caught up."""
+    return 0.1 * gravity_torque_nm * abs(math.sin(q_rad)) / spring_nm_per_rad

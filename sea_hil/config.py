@@ -3,8 +3,8 @@
 A file may hold any subset of the top-level sections (``plant``, ``encoders``, ``controller``,
 ``safety``, ``scenario``, ``approach``, ``can``, ``bus``); what it leaves out keeps the
 defaults, which are the paper's Table 1 and the bench defaults of DESIGN.md. Unknown keys,
-wrong types and out-of-range values raise :class:`~sea_hil.errors.ConfigError` naming the file and the key
-path, e.g. ``config/x.yaml: plant.motor_inertia_kg_m2: must be > 0, got -0.3``.
+wrong types and out-of-range values raise :class:`~sea_hil.errors.ConfigError` naming the file
+and the key path, e.g. ``config/x.yaml: plant.motor_inertia_kg_m2: must be > 0, got -0.3``.
 """
 
 from __future__ import annotations
