@@ -176,6 +176,25 @@ def make_first_motion(cfg: Config, measured_rad: float) -> FirstMotion | None:
                         a.dwell_s)  # fmt: skip
 
 
+def begin_run(
+    cfg: Config, cycle: ControlCycle, q_rad: float, theta_rad: float
+) -> FirstMotion | None:
+    """The start of a run over CAN (and of its replay), at the measured (q, θ) of enable:
+    ``start_deg: measured`` bases the scenario there and starts the controller holding the
+    link; otherwise the first motion, if the link is away from the start, is begun on
+    ``cycle``. Returns that first motion (None: the scenario runs at once)."""
+    sc = cfg.scenario
+    if sc.start_deg == "measured":
+        if sc.trajectory != "file":  # a file's reference does not depend on the start
+            cycle.reference = reference(sc, q_rad)
+        cycle.controller.reset(at=(q_rad, theta_rad))
+        return None
+    motion = make_first_motion(cfg, q_rad)
+    if motion is not None:
+        cycle.begin(motion, q_rad, theta_rad)
+    return motion
+
+
 def make_cycle(cfg: Config, realtime: bool = False, ref: Reference | None = None) -> ControlCycle:
     """The control cycle of ``cfg`` (controller, guard, reference), as every run steps it:
     ``sim``, ``run``, replay, the benchmarks and the tests. ``realtime`` judges stale

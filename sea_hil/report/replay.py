@@ -190,6 +190,8 @@ def replay(log: RunLog, overrides: Mapping[str, Any] | None = None) -> ReplayRes
                              f"{states[i]['cycle']} (records lost): replay stops there")
                 states = states[:i]
                 break
+    if log.mode != "sim" and states:  # a run over CAN began at its measured position
+        build.begin_run(cfg, cycle, float(states[0]["q_rad"]), float(states[0]["theta_rad"]))
     overrun = False
     first: Mismatch | None = None
     bad = 0

@@ -48,7 +48,6 @@ from sea_hil.runtime.link import Link, LinkSample
 from sea_hil.runtime.timing import TimingStats
 from sea_hil.safety.guard import Health
 from sea_hil.safety.watchdog import Trip
-from sea_hil.trajectory import reference
 
 MS = 1_000_000
 ENABLE_TIMEOUT_NS = 2_000 * MS  # bring-up: OPERATION ENABLED within 2 s
@@ -253,21 +252,16 @@ class ControllerNode:
         return res
 
     def _first_motion(self) -> int:
-        """At enable: start from the measured link position (``approach.py``); returns the
-        cycles the first motion adds before the scenario's t = 0 (0: none)."""
+        """At enable: start from the measured link position (``build.begin_run``); returns
+        the cycles the first motion adds before the scenario's t = 0 (0: none)."""
         q, theta = self.encoder.feedback.position_rad, self.drive.feedback.position_rad
-        sc, cycle = self.cfg.scenario, self.cycle
-        if sc.start_deg == "measured":
-            cycle.reference = reference(sc, q)
-            cycle.controller.reset(at=(q, theta))
+        motion = build.begin_run(self.cfg, self.cycle, q, theta)
+        if self.cfg.scenario.start_deg == "measured":
             self.log.event(0, LogLevel.INFO, f"scenario starts where the link is: "
                                              f"{math.degrees(q):.2f}°")  # fmt: skip
-            return 0
-        motion = build.make_first_motion(self.cfg, q)
         if motion is None:
             return 0
         self.result.first_motion = motion
-        cycle.begin(motion, q, theta)
         a, p = self.cfg.approach, motion.profile
         self.log.event(0, LogLevel.INFO, (
             f"first motion: link at {math.degrees(q):.2f}°, scenario starts at "

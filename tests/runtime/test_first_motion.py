@@ -13,6 +13,7 @@ import pytest
 from sea_hil.approach import hold_bound_rad
 from sea_hil.config import Config
 from sea_hil.report.log import load_run
+from sea_hil.report.replay import replay
 from sea_hil.runtime.controller import RunOptions
 from sea_hil.runtime.session import InProcessPair, open_recorder, run_summary
 from sea_hil.sim import simulate
@@ -115,3 +116,5 @@ def test_log_has_the_phases_and_report_counts_from_the_scenario(
     sig = log.signals()
     assert sig.t_ns[0] == 0 and len(sig.t_ns) == 300
     assert sig.approach_s == pytest.approx(res.first_motion.approach_s, abs=T)  # type: ignore[union-attr]
+    again = replay(log)  # the first motion is rebuilt from the log's first sample, bit for bit
+    assert again.ok and again.matched == len(res.records), again.first_mismatch
