@@ -15,7 +15,7 @@ No I/O here.
 from __future__ import annotations
 
 from collections.abc import Iterable, Mapping, Sequence
-from dataclasses import dataclass, fields
+from dataclasses import dataclass, fields, replace
 from typing import Any
 
 import numpy as np
@@ -23,7 +23,7 @@ import numpy as np
 from sea_hil.config import Config
 from sea_hil.cycle import CycleRecord, parse_trip
 from sea_hil.errors import ConfigError
-from sea_hil.metrics import run_metrics
+from sea_hil.metrics import StepSpec, run_metrics
 from sea_hil.runtime.busstats import BusStats, frame_bits
 from sea_hil.runtime.timing import TimingStats
 from sea_hil.sim import faults_of, step_spec
@@ -163,6 +163,14 @@ def timing_of(
     return stats
 
 
+def _step_spec(cfg: Config, signals: CycleSignals) -> StepSpec:
+    """The scenario's step; ``start_deg: measured`` starts at the first measured q."""
+    spec = step_spec(cfg)
+    if cfg.scenario.start_deg == "measured" and len(signals.q_rad):
+        spec = replace(spec, start_rad=float(signals.q_rad[0]))
+    return spec
+
+
 def run_summary_of(
     cfg: Config, signals: CycleSignals, outcome: Outcome, timing: TimingStats | None
 ) -> dict[str, Any]:
@@ -180,7 +188,7 @@ def run_summary_of(
         np.array(signals.dq_rad_s, dtype=float),
         np.array(signals.current_cmd_permille, dtype=float),
         cfg.safety.current_limit_permille,
-        step_spec(cfg),
+        _step_spec(cfg, signals),
         signals.faults,
         None,
     )

@@ -60,6 +60,8 @@ def make_state(k: int) -> Any:
         fresh=k % 100 != 99,
         torque_request_nm=11.5 + k % 7,
         torque_cmd_nm=11.28 + k % 7,
+        phase="scenario",
+        reference_clamped=False,
     )
 
 
