@@ -1,5 +1,10 @@
 """The one exception root of sea-hil and its leaves.
 
+Driver errors (:mod:`drivers.errors`) become these where the runtime calls the drivers:
+:func:`driver_errors` re-raises ``NodeTimeout`` as ``FeedbackTimeout``, ``NodeError`` as
+``DeviceError``, ``BusIoError`` as ``BusError`` and ``EdsError`` as ``ConfigError``, with the
+same message, so the CLI maps them to its exit codes.
+
 ::
 
     SeaHilError
@@ -15,6 +20,11 @@ ended in a latched trip returns it as its exit reason (CLI exit 1).
 """
 
 from __future__ import annotations
+
+from collections.abc import Iterator
+from contextlib import contextmanager
+
+from drivers.errors import BusIoError, CanOpenError, EdsError, NodeError, NodeTimeout
 
 
 class SeaHilError(Exception):
@@ -39,3 +49,29 @@ class DeviceError(BusError):
 
 class FeedbackTimeout(DeviceError, TimeoutError):
     """Feedback from a device did not arrive within its deadline."""
+
+
+# most specific first: NodeTimeout is a NodeError
+_FROM_DRIVER: tuple[tuple[type[CanOpenError], type[SeaHilError]], ...] = (
+    (NodeTimeout, FeedbackTimeout),
+    (NodeError, DeviceError),
+    (BusIoError, BusError),
+    (EdsError, ConfigError),
+)
+
+
+def from_driver(exc: CanOpenError) -> SeaHilError:
+    """The sea-hil error for a driver error, with the same message."""
+    for driver_type, ours in _FROM_DRIVER:
+        if isinstance(exc, driver_type):
+            return ours(str(exc))
+    return SeaHilError(str(exc))
+
+
+@contextmanager
+def driver_errors() -> Iterator[None]:
+    """Re-raise a driver error in the block (or decorated function) as :func:`from_driver`."""
+    try:
+        yield
+    except CanOpenError as exc:
+        raise from_driver(exc) from exc

@@ -19,10 +19,11 @@ EXIT_OK, EXIT_FAULT, EXIT_USAGE, EXIT_BUS, EXIT_INTERRUPTED = 0, 1, 2, 3, 130
 
 def add_config_arg(p: argparse.ArgumentParser) -> None:
     p.add_argument(
-        "--config", metavar="FILE", action="append",
+        "--config", metavar="FILE|NAME", action="append",
         help="YAML configuration (any subset of sections; the rest keeps the paper's "
-        "defaults). Repeat to merge several files in order, e.g. a plant, a controller and "
-        "a scenario from config/",
+        "defaults): a file, or a name from `sea-hil config list` (e.g. paper, "
+        "controllers/l1rrc-T5ms). Repeat to merge several in order, e.g. a plant, a "
+        "controller and a scenario",
     )
 
 

@@ -25,6 +25,7 @@ from sea_hil.cli.output import compare_table, metrics_table, to_json
 from sea_hil.compare import any_fault, compare_can, compare_sim
 from sea_hil.cycle import collision_events
 from sea_hil.report.demo import write_demo_report
+from sea_hil.report.plots import PLOTS_MISSING, have_matplotlib
 from sea_hil.runtime.controller import RunResult
 from sea_hil.runtime.session import open_recorder, record_sim
 from sea_hil.sim import simulate
@@ -110,4 +111,6 @@ def cmd_demo(args: argparse.Namespace) -> int:
         # ``<base>-report.md`` (a table) and ``<base>-report.png``, computed from the logs
         paths = write_demo_report(logs, base)
         print(f"report: {', '.join(str(p) for p in paths)}", file=sys.stderr)
+        if not have_matplotlib():  # the demo still completes, with its table and report
+            print(f"sea-hil: no figure: {PLOTS_MISSING}", file=sys.stderr)
     return EXIT_FAULT if any_fault(rows) else EXIT_OK

@@ -33,21 +33,22 @@ from drivers.cia402 import DriveHost, DriveSetup, DriveState, DriveTarget, confi
 from drivers.cia402 import load_od as drive_od
 from drivers.cia406 import EncoderHost, EncoderSetup, configure_encoder
 from drivers.cia406 import load_od as encoder_od
+from drivers.errors import CanOpenError
 from sea_hil import build
 from sea_hil.approach import FirstMotion
 from sea_hil.config import Config
 from sea_hil.cycle import CycleRecord
-from sea_hil.errors import BusError, FeedbackTimeout
+from sea_hil.errors import BusError, FeedbackTimeout, driver_errors
 from sea_hil.record.cyclelog import CycleLogger, TimingRecord
 from sea_hil.record.recorder import RecordSink
 from sea_hil.record.schemas import LogLevel
-from sea_hil.runtime.busstats import BusStats
 from sea_hil.runtime.clock import Clocks, RealtimeSetup, try_realtime
 from sea_hil.runtime.health import HealthCheck
 from sea_hil.runtime.link import Link, LinkSample
-from sea_hil.runtime.timing import TimingStats
 from sea_hil.safety.guard import Health
 from sea_hil.safety.watchdog import Trip
+from sea_hil.summary.bus import BusStats
+from sea_hil.summary.timing import TimingStats
 
 MS = 1_000_000
 ENABLE_TIMEOUT_NS = 2_000 * MS  # bring-up: OPERATION ENABLED within 2 s
@@ -149,6 +150,7 @@ class ControllerNode:
                        received)  # fmt: skip
 
     # --- bring-up -----------------------------------------------------------------------------
+    @driver_errors()
     def bring_up(self) -> None:
         """Configure both nodes over SDO, start them, and enable the drive with zero torque."""
         c, s, link = self.cfg.can, self.cfg.safety, self.link
@@ -365,7 +367,7 @@ class ControllerNode:
             for node in (self.cfg.can.drive_node, self.cfg.can.encoder_node):
                 send_nmt(self.bus, NmtCommand.STOP, node)
             clocks.idle()
-        except BusError:
+        except (BusError, CanOpenError):
             pass
 
     def execute(self) -> RunResult:

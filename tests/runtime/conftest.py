@@ -8,14 +8,12 @@ from typing import Any
 
 import pytest
 
-from sea_hil.config import Config, load_config, override
+from sea_hil.config import Config
 from sea_hil.runtime.session import InProcessPair, in_process_pair
 
 _names = itertools.count()
 
 
-def config(**keys: Any) -> Config:
-    return override(load_config(None), "test", **keys)
 
 
 @pytest.fixture

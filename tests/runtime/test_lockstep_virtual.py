@@ -6,17 +6,16 @@ from collections.abc import Callable
 
 import can
 import pytest
+from helpers import config
 
 from drivers.cia301.error_codes import ErrorCode
 from drivers.cia301.nmt import NmtState
 from drivers.cia402 import DriveState
 from sea_hil.runtime.clock import SteppedClocks
-from sea_hil.runtime.emulator import EmulatorNode
+from sea_hil.runtime.emulator import PlantEmulator
 from sea_hil.runtime.session import InProcessPair
-from sea_hil.safety.watchdog import FaultReason
+from sea_hil.safety.watchdog import TripReason
 from sea_hil.sim import simulate
-
-from .conftest import config
 
 
 def assert_current_within_limit(records: list, limit: float) -> None:  # type: ignore[type-arg]
@@ -50,14 +49,14 @@ def test_emulator_lost_latches_stale_feedback_within_three_cycles(
 ) -> None:
     cfg = config(**{"can.feedback_timeout_s": 0.02, "scenario.duration_s": 1.0})
 
-    def pump_until_dead(emu: EmulatorNode) -> None:
+    def pump_until_dead(emu: PlantEmulator) -> None:
         if emu.stats.syncs < 300:
             emu.pump()
 
     pair = make_pair(cfg, idle=pump_until_dead)
     res = pair.node.execute()
     assert res.exit_reason == "fault"
-    assert res.fault is not None and res.fault.reason is FaultReason.STALE_FEEDBACK
+    assert res.fault is not None and res.fault.reason is TripReason.STALE_FEEDBACK
     stale = [r.cycle for r in res.records if not r.fresh]
     first_stale = stale[0]
     tripped = next(r.cycle for r in res.records if r.safe.quick_stop)
@@ -71,7 +70,7 @@ def test_injected_drive_fault_latches_with_its_name(
 ) -> None:
     cfg = config(**{"scenario.duration_s": 1.0})
 
-    def inject(emu: EmulatorNode) -> None:
+    def inject(emu: PlantEmulator) -> None:
         if emu.stats.syncs == 400:
             emu.inject_fault(int(ErrorCode.CONTINUOUS_OVER_CURRENT))
 
@@ -79,7 +78,7 @@ def test_injected_drive_fault_latches_with_its_name(
     pair.emu.on_sync = inject
     res = pair.node.execute()
     assert res.exit_reason == "fault"
-    assert res.fault is not None and res.fault.reason is FaultReason.DRIVE_FAULT
+    assert res.fault is not None and res.fault.reason is TripReason.DRIVE_FAULT
     assert "over current" in res.fault.detail.lower()
     assert_current_within_limit(res.records, cfg.safety.current_limit_permille)
 
@@ -89,14 +88,18 @@ def test_operator_stop_brings_the_drive_down(make_pair: Callable[..., InProcessP
     pair = make_pair(cfg)
     node = pair.node
 
-    def stop_half_way(emu: EmulatorNode) -> None:
+    at_request: list[int] = []
+
+    def stop_half_way(emu: PlantEmulator) -> None:
         if emu.stats.syncs == 500:
+            at_request.append(len(node.result.records))
             node.request_stop("SIGINT")
 
     pair.emu.on_sync = stop_half_way
     res = node.execute()
     assert res.exit_reason == "interrupted"
-    assert 400 < len(res.records) < 600
+    # the loop ends after the cycle under way when the stop was asked for
+    assert at_request and 0 <= len(res.records) - at_request[0] <= 1
     assert pair.emu.drive.state is DriveState.SWITCH_ON_DISABLED
     assert pair.emu.drive.nmt_state is NmtState.STOPPED
 
@@ -127,7 +130,8 @@ def test_controller_heartbeat_loss_quick_stops_the_drive(
     finally:
         spy.shutdown()
     assert emu.drive.state is DriveState.QUICK_STOP_ACTIVE
-    assert lost_after_ms <= timeout_ms + 1
+    # the consumer time runs from the last heartbeat, sent at most one period before the death
+    assert timeout_ms - cfg.can.heartbeat_period_ms <= lost_after_ms <= timeout_ms + 1
     emcy = [m for m in sent if m.arbitration_id == 0x80 + cfg.can.drive_node]
     assert emcy and int.from_bytes(emcy[0].data[0:2], "little") == 0x8130
     assert emu.plant.command_permille == 0.0

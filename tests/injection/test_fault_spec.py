@@ -6,6 +6,7 @@ from __future__ import annotations
 import math
 
 import pytest
+from helpers import config
 
 from sea_hil import build
 from sea_hil.config import to_dict
@@ -14,8 +15,6 @@ from sea_hil.injection import InjectionSpecError, Side, parse_plan
 from sea_hil.model.schedule import ScheduledSeaModel
 from sea_hil.sim import simulate
 from tools.fault_matrix import MatrixCase, case_config, run_case
-
-from .conftest import config
 
 
 def test_a_spec_parses_into_sides_windows_and_values() -> None:
