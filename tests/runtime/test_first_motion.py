@@ -9,6 +9,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from helpers import config
 
 from sea_hil.approach import hold_bound_rad
 from sea_hil.config import Config
@@ -17,8 +18,6 @@ from sea_hil.report.replay import replay
 from sea_hil.runtime.controller import RunOptions
 from sea_hil.runtime.session import InProcessPair, open_recorder, run_summary
 from sea_hil.sim import simulate
-
-from .conftest import config
 
 # the approach's defaults: 0.5 s hold, 30 °/s, 60 °/s², 0.5 s settle (2.83 s from 40°)
 AT_40 = {"plant.initial_position_deg": 40.0, "scenario.duration_s": 1.0}

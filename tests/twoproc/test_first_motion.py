@@ -35,7 +35,7 @@ def test_link_at_40_holds_approaches_and_steps_like_sim(backend: Backend, tmp_pa
                            "--duration", str(DURATION_S), "--config", str(run_cfg),
                            "--out", str(log), "--json")  # fmt: skip
     emu.stop()
-    assert done.returncode == 0, done.stderr
+    assert done.returncode == 0, done.stdout + done.stderr
     states = load_run(log).states
     phases = [s["phase"] for s in states]
     assert [p for i, p in enumerate(phases) if i == 0 or phases[i - 1] != p] == [
@@ -66,7 +66,7 @@ def test_reference_beyond_a_soft_limit_is_clamped(backend: Backend, tmp_path: Pa
                            "--trajectory", "step:150", "--duration", "0.3", "--out", str(log),
                            "--json")  # fmt: skip
     emu.stop()
-    assert done.returncode == 0, done.stderr
+    assert done.returncode == 0, done.stdout + done.stderr
     run = load_run(log)
     assert max(s["q_d_rad"] for s in run.states) == math.radians(130.0)
     texts = [e.message for e in run.events if "soft limit" in e.message]
