@@ -15,7 +15,7 @@ No I/O here.
 from __future__ import annotations
 
 from collections.abc import Iterable, Mapping, Sequence
-from dataclasses import dataclass, fields
+from dataclasses import dataclass, fields, replace
 from typing import Any
 
 import numpy as np
@@ -23,7 +23,7 @@ import numpy as np
 from sea_hil.config import Config
 from sea_hil.cycle import CycleRecord, parse_trip
 from sea_hil.errors import ConfigError
-from sea_hil.metrics import run_metrics
+from sea_hil.metrics import StepSpec, run_metrics
 from sea_hil.sim import faults_of, step_spec
 from sea_hil.summary.bus import BusStats, frame_bits
 from sea_hil.summary.timing import TimingStats
@@ -49,17 +49,30 @@ class CycleSignals:
     dq_rad_s: Sequence[float]
     current_cmd_permille: Sequence[float]
     faults: list[dict[str, Any]]  # the latched fault (at most one), as ``sim.faults_of``
+    approach_s: float | None = None  # the first motion's length (the scenario's t = 0), s
+
+
+def scenario_cycles(phases: Sequence[str], t_ns: Sequence[int]) -> tuple[int, int]:
+    """(index of the scenario's first cycle, its t_ns): metrics count from there; (0, 0)
+    when the run has no first motion (or never reached the scenario)."""
+    for i, phase in enumerate(phases):
+        if phase == "scenario":
+            return i, t_ns[i]
+    return 0, 0
 
 
 def signals_of_records(records: Sequence[CycleRecord]) -> CycleSignals:
-    """The signals of a live run (or ``sim``)."""
+    """The signals of a live run (or ``sim``), from the scenario's t = 0."""
+    i, t0 = scenario_cycles([r.phase for r in records], [r.t_ns for r in records])
+    scen = records[i:]
     return CycleSignals(
-        [r.t_ns for r in records],
-        [r.q_rad for r in records],
-        [r.q_d_rad for r in records],
-        [r.estimates.dq_rad_s for r in records],
-        [r.safe.current_permille for r in records],
+        [r.t_ns - t0 for r in scen],
+        [r.q_rad for r in scen],
+        [r.q_d_rad for r in scen],
+        [r.estimates.dq_rad_s for r in scen],
+        [r.safe.current_permille for r in scen],
         faults_of(list(records)),
+        t0 * 1e-9 if i else None,
     )
 
 
@@ -150,6 +163,14 @@ def timing_of(
     return stats
 
 
+def _step_spec(cfg: Config, signals: CycleSignals) -> StepSpec:
+    """The scenario's step; ``start_deg: measured`` starts at the first measured q."""
+    spec = step_spec(cfg)
+    if cfg.scenario.start_deg == "measured" and len(signals.q_rad):
+        spec = replace(spec, start_rad=float(signals.q_rad[0]))
+    return spec
+
+
 def run_summary_of(
     cfg: Config, signals: CycleSignals, outcome: Outcome, timing: TimingStats | None
 ) -> dict[str, Any]:
@@ -167,13 +188,15 @@ def run_summary_of(
         np.array(signals.dq_rad_s, dtype=float),
         np.array(signals.current_cmd_permille, dtype=float),
         cfg.safety.current_limit_permille,
-        step_spec(cfg),
+        _step_spec(cfg, signals),
         signals.faults,
         None,
     )
     if outcome.mode == "sim":
         m["peak_contact_torque_nm"] = outcome.peak_contact_torque_nm
         return m
+    if signals.approach_s is not None:
+        m["approach_s"] = signals.approach_s  # the scenario started this long after enable
     m["mode"] = outcome.mode
     m["exit"] = outcome.exit_reason
     m["bus"] = {"cyclic_bus_load_pct": round(cyclic_bus_load_pct(cfg), 2),
