@@ -12,7 +12,7 @@ from helpers import config
 
 from drivers.cia402 import DriveState
 from sea_hil.errors import BusError
-from sea_hil.runtime.clock import LockstepClocks
+from sea_hil.runtime.clock import SteppedClocks
 from sea_hil.runtime.controller import ControllerNode
 from sea_hil.runtime.emulator import PlantEmulator
 from sea_hil.runtime.session import InProcessPair, in_process_pair
@@ -64,8 +64,10 @@ def pair() -> Iterator[Callable[..., tuple[ControllerNode, PlantEmulator, FlakyB
             wrapped.append(FlakyBus(bus, **flaky))
             return wrapped[0]
 
-        # the emulator's wall clock is the machine's, as in a two-process lockstep run
-        clocks = LockstepClocks(round(cfg.controller.period_s * 1e9))
+        # Supervision time moves 1 ms per wait (as the fault matrix's): a two-process lockstep
+        # run's wall clock made these tests flaky on a loaded machine, where a 20 ms stall
+        # of this process between SYNC and gather read as a lost TPDO (feedback timeout).
+        clocks = SteppedClocks(round(cfg.controller.period_s * 1e9), step_ns=1_000_000)
         p = in_process_pair(cfg, f"safety-host-{len(pairs)}", clocks=clocks, wrap_bus=wrap)
         pairs.append(p)
         return p.node, p.emu, wrapped[0]

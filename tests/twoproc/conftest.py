@@ -166,10 +166,10 @@ class Backend:
         )
 
     def run_json(self, *args: str) -> tuple[int, dict[str, Any]]:
-        """``sea-hil run --json``; in the VM with supervision times for a TCG guest first
-        (``vm_supervision_args``; a test's own ``--config`` comes later and wins)."""
+        """``sea-hil run --json`` with ``supervision_args`` first (a test's own ``--config``
+        comes later and wins)."""
         done = self.sea_hil("run", "--bus", self.bus, "--json", "--no-log",
-                            *vm_supervision_args(), *args)  # fmt: skip
+                            *supervision_args(), *args)  # fmt: skip
         assert done.stdout.strip(), f"no JSON from run: {done.stderr}"
         return done.returncode, json.loads(done.stdout)
 
@@ -193,15 +193,15 @@ class Backend:
 
 
 @functools.cache
-def vm_supervision_args() -> tuple[str, ...]:
-    """Under TCG on a loaded host a process can stall for longer than the 300 ms heartbeat
-    consumer time and the 1 s lockstep feedback timeout (seen in CI: a lockstep run tripped
-    ``drive heartbeat lost`` while the host ran other work); the VM tier tests protocol and
-    bit-exactness, so it supervises with times 20× longer. Outside the VM: nothing."""
-    if not IN_VM:
-        return ()
-    path = Path(tempfile.mkdtemp(prefix="sea-hil-vm-")) / "supervision.yaml"
-    path.write_text("can:\n  heartbeat_timeout_ms: 6000\n  feedback_timeout_s: 20.0\n")
+def supervision_args() -> tuple[str, ...]:
+    """Heartbeat and feedback timeouts for runs that test protocol and bit-exactness, not
+    supervision: a lockstep run's supervision is on the wall clock, and on a loaded machine
+    (or under TCG) a process can stall for longer than the 300 ms heartbeat consumer time or
+    the 1 s feedback timeout (seen in CI: a lockstep run in the VM tripped while the host ran
+    other work). The supervision tests set their own times (a later ``--config`` wins)."""
+    hb_ms, fb_s = (6000, 20.0) if IN_VM else (2000, 2.0)
+    path = Path(tempfile.mkdtemp(prefix="sea-hil-supervision-")) / "supervision.yaml"
+    path.write_text(f"can:\n  heartbeat_timeout_ms: {hb_ms}\n  feedback_timeout_s: {fb_s}\n")
     return ("--config", str(path))
 
 

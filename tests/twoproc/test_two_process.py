@@ -34,16 +34,6 @@ STEP_CASES = (
 NMT, SYNC, HB = 0x000, 0x080, 0x700
 
 
-def slow_host_config(tmp_path: Path) -> list[str]:
-    """Under TCG a process can stall for longer than the 300 ms heartbeat consumer time."""
-    if not IN_VM:
-        return []
-    return [
-        "--config",
-        write_config(tmp_path, "can:\n  heartbeat_timeout_ms: 5000\n  feedback_timeout_s: 5.0\n"),
-    ]
-
-
 def sim_metrics(kind: str, load_kg: float, duration_s: float) -> dict:  # type: ignore[type-arg]
     cfg = override(
         load_config(None),
@@ -64,7 +54,6 @@ def test_lockstep_step_matches_sim(
         kind,
         "--duration",
         str(DURATION_S),
-        *slow_host_config(tmp_path),
     )
     emu.stop()
     assert code == 0, run
