@@ -193,13 +193,28 @@ class CanConfig:
     feedback_timeout_s: float = _f(1.0, **POSITIVE)  # lockstep: wait for TPDOs this long
 
 
+DEFAULT_BITRATE = 1_000_000  # bit/s: what a bus gets, and bus-load figures assume, unless set
+
+#: The type of a python-can keyword option (``bus.options``, ``--bus-option KEY=VALUE``).
+BusOption = str | int | float | bool
+
+
 @dataclass(frozen=True)
 class BusConfig:
-    """The python-can bus (its own keyword names); ``--bus INTERFACE:CHANNEL`` overrides."""
+    """The python-can bus as the YAML wrote it, in python-can's keyword names; None: not
+    written (the command line, then python-can's own configuration decide; there is no
+    built-in bus). The command-line flags override each key."""
 
-    interface: str = "virtual"
-    channel: str = "sea"
-    bitrate: int = _f(1_000_000, lo=10_000, hi=1_000_000)
+    interface: str | None = None  # e.g. socketcan, pcan, slcan
+    channel: str | None = None  # e.g. can0
+    bitrate: int | None = _f(None, lo=10_000, hi=1_000_000)  # bit/s (nominal)
+    fd: bool | None = None  # open the bus in CAN FD mode (frames stay classic CANopen)
+    options: dict[str, BusOption] = field(default_factory=dict)  # more can.Bus keywords
+
+    @property
+    def bitrate_or_default(self) -> int:
+        """The bitrate, bit/s: the one set, else DEFAULT_BITRATE (for bus-load figures)."""
+        return DEFAULT_BITRATE if self.bitrate is None else self.bitrate
 
 
 @dataclass(frozen=True)
@@ -364,6 +379,12 @@ def _value(tp: Any, value: Any, source: str, path: str) -> Any:
         if not math.isfinite(value):
             raise ConfigError(f"{where}: must be finite, got {value!r}")
         return float(value)
+    if origin is dict:
+        if not isinstance(value, Mapping):
+            raise ConfigError(f"{where}: expected a mapping, got {value!r}")
+        key_tp, value_tp = get_args(tp)
+        return {_value(key_tp, k, source, path): _value(value_tp, v, source, f"{path}.{k}")
+                for k, v in value.items()}  # fmt: skip
     if tp is str:
         if not isinstance(value, str):
             raise ConfigError(f"{where}: expected a string, got {value!r}")

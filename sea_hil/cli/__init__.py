@@ -4,8 +4,9 @@ One module per command family: ``sim`` (sim, demo), ``hil`` (run, emulate), ``st
 (status, estop), ``report`` (report, replay), ``config``; shared arguments in ``common``,
 output formats in ``output``.
 
-Exit codes: 0 ok, 1 the run ended in a safety fault, 2 bad usage or configuration,
-3 bus or device error.
+Exit codes: sea_hil/exit_codes.py (0 ok, 1 safety fault, 2 usage/config/storage, 3 bus or
+device, 4 internal error, 130 interrupted; the worst wins); what stderr says and the traceback
+file of exit 4: ``exits``.
 """
 
 from __future__ import annotations
@@ -16,8 +17,8 @@ from collections.abc import Sequence
 
 from sea_hil import __version__
 from sea_hil.cli import config, hil, report, sim, status
-from sea_hil.cli.common import EXIT_BUS, EXIT_INTERRUPTED, EXIT_OK, EXIT_USAGE
-from sea_hil.errors import BusError, ConfigError, SeaHilError, UsageError
+from sea_hil.cli.common import EXIT_OK, exit_status
+from sea_hil.cli.exits import EXIT_EPILOG, report_exception
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -25,7 +26,7 @@ def build_parser() -> argparse.ArgumentParser:
         prog="sea-hil",
         description="L1-adaptive resonance-ratio control of a series elastic actuator: "
         "offline simulation, CANopen HIL runs against a drive or the emulator, logs and reports.",
-        epilog="Exit codes: 0 ok, 1 safety fault, 2 bad usage or config, 3 bus/device error.",
+        epilog=EXIT_EPILOG,
     )
     p.add_argument("--version", action="version", version=f"sea-hil {__version__}")
     sub = p.add_subparsers(dest="command", metavar="COMMAND", required=True)
@@ -39,23 +40,17 @@ def build_parser() -> argparse.ArgumentParser:
 
 
 def main(argv: Sequence[str] | None = None) -> int:
+    """Run one command; its exit code (sea_hil/exit_codes.py), the worst of what happened."""
     parser = build_parser()
     args = parser.parse_args(argv)
+    outcome = exit_status(args)
     try:
-        code: int = args.func(args)
-        return code
-    except (ConfigError, UsageError) as exc:
-        print(f"sea-hil: error: {exc}", file=sys.stderr)
-        return EXIT_USAGE
-    except BusError as exc:
-        print(f"sea-hil: bus error: {exc}", file=sys.stderr)
-        return EXIT_BUS
-    except SeaHilError as exc:
-        print(f"sea-hil: error: {exc}", file=sys.stderr)
-        return EXIT_USAGE
-    except KeyboardInterrupt:
-        print("sea-hil: interrupted", file=sys.stderr)
-        return EXIT_INTERRUPTED
+        outcome.add(args.func(args))
     except BrokenPipeError:  # e.g. `sea-hil sim --json | head`
         sys.stderr.close()
         return EXIT_OK
+    except (Exception, KeyboardInterrupt) as exc:
+        report_exception(exc, outcome, sys.argv if argv is None else ["sea-hil", *argv])
+    if len(outcome.causes) > 1:
+        print(f"sea-hil: {outcome.summary()}", file=sys.stderr)
+    return int(outcome.code)

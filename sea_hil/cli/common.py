@@ -3,18 +3,32 @@
 from __future__ import annotations
 
 import argparse
+import math
 import sys
 from pathlib import Path
+from typing import Any
 
 from sea_hil.compare import CONTROLLERS
-from sea_hil.config import Config, load_config, override
+from sea_hil.config import DEFAULT_BITRATE, Config, load_config, override
 from sea_hil.errors import UsageError
+from sea_hil.exit_codes import ExitCode, ExitStatus
 from sea_hil.injection import Side
 from sea_hil.record.recorder import RecordSink
-from sea_hil.runtime.bus import BusSpec, from_config, parse_bus
+from sea_hil.runtime.bus import BusRequest, BusSpec, ignored_settings, parse_option, resolve_bus
 from sea_hil.runtime.session import default_log_path
 
-EXIT_OK, EXIT_FAULT, EXIT_USAGE, EXIT_BUS, EXIT_INTERRUPTED = 0, 1, 2, 3, 130
+#: The exit codes (sea_hil/exit_codes.py has the table and which wins when several apply).
+EXIT_OK, EXIT_FAULT, EXIT_USAGE = ExitCode.OK, ExitCode.SAFETY_FAULT, ExitCode.USAGE
+EXIT_BUS, EXIT_INTERNAL, EXIT_INTERRUPTED = ExitCode.BUS, ExitCode.INTERNAL, ExitCode.INTERRUPTED
+
+
+def exit_status(args: argparse.Namespace) -> ExitStatus:
+    """The command's ExitStatus (``main`` makes it): a command records there what it knows
+    (a safety fault, an incomplete log) so that a later error does not hide it."""
+    status = getattr(args, "exit_status", None)
+    if not isinstance(status, ExitStatus):
+        status = args.exit_status = ExitStatus()
+    return status
 
 
 def add_config_arg(p: argparse.ArgumentParser) -> None:
@@ -60,11 +74,49 @@ def check_faults(cfg: Config, command: str) -> None:
     cfg.faults.plan.check_sides(sides[command], f"sea-hil {command}")
 
 
-def add_bus_arg(p: argparse.ArgumentParser, required: bool = True) -> None:
-    p.add_argument(
-        "--bus", metavar="IFACE:CHANNEL", required=required,
-        help="python-can bus, e.g. socketcan:can0 (bench), socketcan:vcan0 (CI), virtual:sea "
-        "(one process), udp_multicast (two processes, private network namespace only)",
+BUS_HELP = (
+    "Which bus, key by key: these flags, then a bus: section in a --config file (e.g. "
+    "config/buses/bench.yaml; keys interface, channel, bitrate, fd, options), then python-can's "
+    "own configuration (CAN_INTERFACE, CAN_CHANNEL, CAN_BITRATE, CAN_CONFIG; ~/.canrc, ~/.can, "
+    "/etc/can.conf). There is no default bus: with none of them the command exits 2."
+)
+
+
+def add_bus_arg(p: argparse.ArgumentParser) -> None:
+    """The python-can bus flags, named as python-can's own tools name them."""
+    g = p.add_argument_group("CAN bus (python-can)", BUS_HELP)
+    g.add_argument(
+        "--bus", metavar="IFACE:CHANNEL",
+        help="short for -i IFACE -c CHANNEL, e.g. socketcan:can0 (bench), socketcan:vcan0 (CI), "
+        "virtual:sea (one process), udp_multicast (two processes, private network namespace "
+        "only)",
+    )
+    g.add_argument("-i", "--interface", metavar="IFACE",
+                   help="python-can interface, e.g. socketcan, pcan, kvaser, slcan, gs_usb")
+    g.add_argument("-c", "--channel", metavar="CHANNEL",
+                   help="python-can channel, e.g. can0, PCAN_USBBUS1, 0, /dev/ttyACM0")
+    g.add_argument("-b", "--bitrate", type=int, metavar="BIT_S",
+                   help=f"nominal bitrate in bit/s (default {DEFAULT_BITRATE}, also what bus-load "
+                   "figures assume); SocketCAN ignores it: set it with `ip link set can0 type can "
+                   "bitrate N`")
+    g.add_argument("--fd", action="store_true", default=None,
+                   help="open the bus in CAN FD mode where the interface supports it (python-can "
+                   "fd=True; data_bitrate etc. with --bus-option); sea-hil still sends classic "
+                   "CANopen frames, so the bus can carry FD traffic of others")
+    g.add_argument("--bus-option", action="append", metavar="KEY=VALUE", default=[],
+                   help="one more can.Bus keyword, typed as in ~/.canrc (int, float, true/false, "
+                   "else text), e.g. tty_baudrate=115200 (slcan), index=0 (gs_usb); repeatable")
+
+
+def bus_request(args: argparse.Namespace) -> BusRequest:
+    """The bus flags of a command line (see add_bus_arg)."""
+    return BusRequest(
+        short=getattr(args, "bus", None),
+        interface=getattr(args, "interface", None),
+        channel=getattr(args, "channel", None),
+        bitrate=getattr(args, "bitrate", None),
+        fd=getattr(args, "fd", None),
+        options=tuple(parse_option(o) for o in getattr(args, "bus_option", None) or ()),
     )
 
 
@@ -89,10 +141,22 @@ def log_path(args: argparse.Namespace, command: str) -> Path | None:
 
 
 def bus_spec(args: argparse.Namespace, cfg: Config) -> BusSpec:
-    """The bus of ``--bus``, else the configuration's."""
-    if getattr(args, "bus", None):
-        return parse_bus(args.bus, cfg.bus.bitrate)
-    return from_config(cfg.bus)
+    """The bus of the flags, else of the YAML, else of python-can's configuration; prints a
+    note for each setting the interface ignores. Raises UsageError when none names a bus."""
+    spec = resolve_bus(bus_request(args), cfg.bus)
+    for note in ignored_settings(spec):
+        print(f"sea-hil: note: {note}", file=sys.stderr)
+    return spec
+
+
+def with_bus(cfg: Config, spec: BusSpec) -> Config:
+    """``cfg`` with the bus that is used (so the log's configuration shows it, and bus-load
+    figures use its bitrate). Raises ConfigError for a bitrate out of range."""
+    keys = {"bus.interface": spec.interface, "bus.channel": spec.channel, "bus.fd": spec.fd}
+    if spec.bitrate is not None:
+        keys["bus.bitrate"] = spec.bitrate
+    return override(cfg, spec.origin("bitrate") if spec.bitrate is not None else "the bus",
+                    **keys)  # fmt: skip
 
 
 def positive_duration(args: argparse.Namespace) -> None:
@@ -133,3 +197,21 @@ def report_dropped(sink: RecordSink, path: Path) -> None:
               file=sys.stderr)
     if st.error:
         print(f"sea-hil: warning: the log {path} is incomplete: {st.error}", file=sys.stderr)
+
+
+def run_exit_status(
+    args: argparse.Namespace, m: dict[str, Any], sink: RecordSink, path: Path | None
+) -> ExitStatus:
+    """The command's ExitStatus with what a finished run adds: its trip (1), a stop by signal
+    (130), an incomplete log (2, storage). Warns about dropped log records."""
+    status = exit_status(args)
+    if m["exit"] == "fault":
+        f = (m.get("faults") or [{}])[0]
+        status.add(EXIT_FAULT, f"{f.get('reason', '?')} at {f.get('t_s', math.nan):.3f} s")
+    elif m["exit"] == "interrupted":
+        status.add(EXIT_INTERRUPTED, "stopped by a signal; the drive was brought down")
+    if path is not None:
+        report_dropped(sink, path)
+        if sink.stats.error:
+            status.add(EXIT_USAGE, f"the log {path} is incomplete: {sink.stats.error}")
+    return status

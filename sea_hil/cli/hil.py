@@ -4,11 +4,10 @@ from __future__ import annotations
 
 import argparse
 import sys
+from contextlib import ExitStack
 from typing import Any
 
 from sea_hil.cli.common import (
-    EXIT_FAULT,
-    EXIT_INTERRUPTED,
     EXIT_OK,
     add_bus_arg,
     add_config_arg,
@@ -20,9 +19,11 @@ from sea_hil.cli.common import (
     bus_spec,
     check_faults,
     log_path,
-    report_dropped,
     resolve_config,
+    run_exit_status,
+    with_bus,
 )
+from sea_hil.cli.exits import EXIT_EPILOG
 from sea_hil.cli.output import fmt_us, metrics_table, to_json
 from sea_hil.runtime.bus import open_bus
 from sea_hil.runtime.clock import clocks_for, try_realtime
@@ -61,8 +62,7 @@ def add_parsers(sub: Any) -> None:
                         description="Configure the drive and encoder over SDO, start them, enable "
                         "the drive with zero torque, run the controller at 1 kHz, and bring the "
                         "drive down safely at the end, on Ctrl-C and on SIGTERM.",
-                        epilog="Exit codes: 0 ok, 1 safety fault, 2 bad usage or config, "
-                        "3 bus/device error, 130 interrupted (drive brought down).")
+                        epilog=EXIT_EPILOG)
     add_config_arg(rp)
     add_bus_arg(rp)
     add_controller_args(rp)
@@ -86,7 +86,7 @@ def cmd_emulate(args: argparse.Namespace) -> int:
     cfg = resolve_config(args)
     check_faults(cfg, "emulate")
     spec = bus_spec(args, cfg)
-    bus = open_bus(spec)
+    bus = open_bus(spec)  # closed in the finally below, on every path
     stop: list[str] = []
     try:
         injector = device_injector(cfg)
@@ -116,10 +116,13 @@ def cmd_run(args: argparse.Namespace) -> int:
     if args.trajectory:
         cfg = with_trajectory(cfg, args.trajectory)
     spec = bus_spec(args, cfg)
+    cfg = with_bus(cfg, spec)
     path = log_path(args, "run")
-    bus = open_bus(spec)
-    sink = open_recorder(path, cfg, sys.argv, spec, args.config or ())
-    try:
+    with ExitStack() as cleanup:  # on every path: close the log, then the bus
+        bus = open_bus(spec)
+        cleanup.callback(bus.shutdown)
+        sink = open_recorder(path, cfg, sys.argv, spec, args.config or ())  # --out exists: exit 2
+        cleanup.callback(sink.close)
         clocks = clocks_for(round(cfg.controller.period_s * 1e9), lockstep=args.lockstep)
         node = controller_node(cfg, bus, clocks, RunOptions(
             recorder=sink if path else None,
@@ -127,19 +130,16 @@ def cmd_run(args: argparse.Namespace) -> int:
             status_line=None if args.json else status_printer(),
         ))
         with stop_on_signals(node.request_stop):
-            res = node.execute()
+            res = node.execute()  # brings the drive down on every path (its finally)
         record_outcome(sink, res)
-    finally:
-        bus.shutdown()
-        sink.close()
     if not args.json and sys.stderr.isatty():
         print(file=sys.stderr)
     m = run_summary(res)
     if path is not None:
-        report_dropped(sink, path)
         m["log"] = str(path)
+    status = run_exit_status(args, m, sink, path)
     if args.json:
-        print(to_json(m))
+        print(to_json({**m, "exit_code": int(status.code), "exit_causes": status.to_json()}))
     else:
         print(f"run: {cfg.controller.kind} on {spec}, {m['mode']}, {m['cycles']} cycles, "
               f"exit: {m['exit']}")
@@ -147,11 +147,8 @@ def cmd_run(args: argparse.Namespace) -> int:
         if "timing" in m:
             t = m["timing"]
             print(f"  period error p50/p99/max {fmt_us(t['period_error_us'])} µs, "
-                  f"missed deadlines {t['missed_deadlines']}, {t['scheduler']}")
+                  f"missed deadlines {t['missed_deadlines']}, "
+                  f"{t.get('scheduler', 'normal scheduling (--no-rt)')}")
         if path is not None:
             print(f"  log: {path}")
-    if res.exit_reason == "fault":
-        return EXIT_FAULT
-    if res.exit_reason == "interrupted":
-        return EXIT_INTERRUPTED
-    return EXIT_OK
+    return status.code

@@ -147,7 +147,7 @@ class RunLog:
             exit_reason="fault" if fault else "unknown",
             cycles=len(self.states),
             deadline_tolerance_us=self.cfg.safety.deadline_tolerance_us,
-            bitrate=self.cfg.bus.bitrate,
+            bitrate=self.cfg.bus.bitrate_or_default,
         )
 
 

@@ -110,9 +110,8 @@ class ControllerNode:
         )
         self.cycle = build.make_cycle(cfg, realtime=clocks.realtime)
         self.log = CycleLogger(options.recorder)
-        self.result = RunResult(
-            cfg, not clocks.realtime, bus=BusStats(cfg.bus.bitrate), events=self.log.events
-        )
+        self.result = RunResult(cfg, not clocks.realtime,
+                                bus=BusStats(cfg.bus.bitrate_or_default), events=self.log.events)
         self.tolerance_us = (
             cfg.safety.deadline_tolerance_us
             if options.deadline_tolerance_us is None

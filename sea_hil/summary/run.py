@@ -36,7 +36,7 @@ MODES = ("lockstep", "realtime", "sim")
 def cyclic_bus_load_pct(cfg: Config) -> float:
     """Load of one cycle's frames (SYNC, RPDO1, 3 TPDOs) at the configured rate and bitrate."""
     bits = frame_bits(0) + frame_bits(4) + frame_bits(8) + frame_bits(4) + frame_bits(8)
-    return 100.0 * bits / (cfg.controller.period_s * cfg.bus.bitrate)
+    return 100.0 * bits / (cfg.controller.period_s * cfg.bus.bitrate_or_default)
 
 
 @dataclass(frozen=True)
