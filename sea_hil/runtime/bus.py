@@ -46,9 +46,11 @@ IGNORED: dict[str, tuple[tuple[str, ...], str]] = {
     "udp_multicast": (("bitrate", "data_bitrate"), "udp_multicast has no bitrate"),
 }
 
-#: Keys of ``can.Bus`` that have their own flag (never a ``--bus-option``).
+#: Keys of ``can.Bus`` that have their own flag; an option may set bitrate and fd (the flag
+#: wins), never the interface or channel.
 OWN_FLAGS = {"interface": "-i/--interface", "bustype": "-i/--interface",
              "channel": "-c/--channel", "bitrate": "-b/--bitrate", "fd": "--fd"}  # fmt: skip
+NOT_OPTIONS = ("interface", "bustype", "channel")
 
 #: Vendor libraries a python-can backend loads, for the message when it is missing.
 VENDOR_LIBRARIES = {
@@ -139,7 +141,7 @@ def parse_option(text: str) -> tuple[str, BusOption]:
     key = key.strip()
     if not eq or not key.isidentifier():
         raise UsageError(f"--bus-option {text!r}: expected KEY=VALUE, e.g. tty_baudrate=115200")
-    if key in OWN_FLAGS:
+    if key in NOT_OPTIONS:
         raise UsageError(f"--bus-option {text!r}: use {OWN_FLAGS[key]} for {key}")
     return key, can.util.cast_from_string(value.strip())
 
@@ -156,29 +158,30 @@ def _given(request: BusRequest, written: BusConfig) -> tuple[dict[str, Any], dic
         given.update(interface=short.interface, channel=short.channel)
         origins.update(interface="--bus", channel="--bus")
     for key in written.options:
-        if key in OWN_FLAGS:
+        if key in NOT_OPTIONS:
             raise UsageError(f"bus.options.{key}: write bus.{key} instead (or {OWN_FLAGS[key]})")
     flags: dict[str, object] = {"interface": request.interface, "channel": request.channel,
                                 "bitrate": request.bitrate, "fd": request.fd}  # fmt: skip
-    flags.update(request.options)
     yaml: dict[str, object] = {"interface": written.interface, "channel": written.channel,
                                "bitrate": written.bitrate, "fd": written.fd}  # fmt: skip
-    yaml.update(written.options)
-    for values, is_flag in ((flags, True), (yaml, False)):
+    sources: tuple[tuple[dict[str, object], str], ...] = (
+        (flags, "flag"), (dict(request.options), "option"),
+        (yaml, "yaml"), (dict(written.options), "yaml option"),
+    )  # fmt: skip
+    for values, kind in sources:
         for key, value in values.items():
             if value is not None and key not in given:
                 given[key] = value
-                origins[key] = _where(key, is_flag)
+                origins[key] = _where(key, kind)
     if "interface" in given:
         _check_interface(given["interface"], origins["interface"])
     return given, origins
 
 
-def _where(key: str, flag: bool) -> str:
+def _where(key: str, kind: str) -> str:
     """The name of a setting's source, e.g. ``-b/--bitrate``, ``bus.options.tty_baudrate``."""
-    if flag:
-        return OWN_FLAGS.get(key, f"--bus-option {key}")
-    return f"bus.{key}" if key in OWN_FLAGS else f"bus.options.{key}"
+    return {"flag": OWN_FLAGS.get(key, key), "option": f"--bus-option {key}",
+            "yaml": f"bus.{key}", "yaml option": f"bus.options.{key}"}[kind]  # fmt: skip
 
 
 def resolve_bus(request: BusRequest, written: BusConfig) -> BusSpec:
