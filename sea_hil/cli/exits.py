@@ -78,9 +78,10 @@ def report_exception(exc: BaseException, status: ExitStatus, argv: Sequence[str]
         if path is None:
             traceback.print_exception(type(exc), exc, exc.__traceback__, file=sys.stderr)
     elif isinstance(exc, ModuleNotFoundError):
-        detail = f"missing Python package {exc.name!r}"
-        line = f"sea-hil: error: {detail}: install it (pip install {exc.name}) or the " \
-               "sea-hil extra that needs it"  # fmt: skip
+        package = (exc.name or "?").partition(".")[0]
+        detail = f"missing Python package {package!r}"
+        line = (f"sea-hil: error: {detail}: install it (pip install {package}) or the "
+                "sea-hil extra that needs it")  # fmt: skip
     else:
         detail = message
         line = f"sea-hil: {'bus error' if code is ExitCode.BUS else 'error'}: {message}"

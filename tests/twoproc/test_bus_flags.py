@@ -1,0 +1,77 @@
+"""The operator's bus flags and exits with two processes: ``-i/-c`` and python-can's
+``CAN_INTERFACE``/``CAN_CHANNEL`` select the bus, none of them is exit 2, and a real-time run
+with ``--no-rt`` and text output completes with exit 0 (it raised ``KeyError: 'scheduler'``).
+
+Runs on both backends of conftest.py (udp_multicast in a private netns; SocketCAN vcan)."""
+
+from __future__ import annotations
+
+import os
+import subprocess
+from pathlib import Path
+
+import pytest
+
+from .conftest import SEA_HIL, SLOW, Backend
+
+CAN_VARS = ("CAN_INTERFACE", "CAN_CHANNEL", "CAN_BITRATE", "CAN_CONFIG")
+
+
+def interface_and_channel(backend: Backend) -> tuple[str, str]:
+    interface, _, channel = backend.bus.partition(":")
+    return interface, channel or "239.74.163.2"  # udp_multicast's default group
+
+
+def sea_hil(
+    backend: Backend, home: Path, *args: str, **env: str
+) -> subprocess.CompletedProcess[str]:
+    """``sea-hil ARGS`` in the backend's namespace with no python-can configuration but ``env``
+    (HOME an empty folder: no ~/.canrc)."""
+    clean = {k: v for k, v in os.environ.items() if k not in CAN_VARS}
+    return subprocess.run([*backend.prefix, *SEA_HIL, *args], capture_output=True, text=True,
+                          timeout=120 * SLOW, stdin=subprocess.DEVNULL,
+                          env={**clean, "HOME": str(home), **env})  # fmt: skip
+
+
+@pytest.fixture
+def home(tmp_path: Path) -> Path:
+    (tmp_path / "home").mkdir()
+    return tmp_path / "home"
+
+
+RUN = ("run", "--lockstep", "--no-log", "--duration", "0.2", "--json")
+
+
+def test_interface_and_channel_flags_select_the_bus(backend: Backend, home: Path) -> None:
+    interface, channel = interface_and_channel(backend)
+    emu = backend.emulate("--lockstep")
+    done = sea_hil(backend, home, *RUN, "-i", interface, "-c", channel)
+    emu.stop()
+    assert done.returncode == 0, done.stderr
+    assert '"exit": "completed"' in done.stdout
+
+
+def test_python_can_variables_select_the_bus(backend: Backend, home: Path) -> None:
+    interface, channel = interface_and_channel(backend)
+    emu = backend.emulate("--lockstep")
+    done = sea_hil(backend, home, *RUN, CAN_INTERFACE=interface, CAN_CHANNEL=channel)
+    emu.stop()
+    assert done.returncode == 0, done.stderr
+    assert '"exit": "completed"' in done.stdout
+
+
+def test_no_bus_named_exits_2(backend: Backend, home: Path) -> None:
+    done = sea_hil(backend, home, *RUN)
+    assert done.returncode == 2, done.stderr
+    assert done.stderr.startswith("sea-hil: error: no CAN bus named")
+    assert done.stdout == ""
+
+
+def test_no_rt_realtime_text_run_exits_0(backend: Backend, home: Path) -> None:
+    emu = backend.emulate("--no-rt")
+    done = sea_hil(backend, home, "run", "--bus", backend.bus, "--no-rt", "--no-log",
+                   "--duration", "0.5")  # fmt: skip
+    emu.stop()
+    assert done.returncode == 0, done.stderr
+    assert "Traceback" not in done.stderr
+    assert "realtime" in done.stdout and "normal scheduling (--no-rt)" in done.stdout
