@@ -12,7 +12,7 @@ from pathlib import Path
 
 import pytest
 
-from .conftest import SEA_HIL, SLOW, Backend
+from .conftest import IN_VM, SEA_HIL, SLOW, Backend, write_config
 
 CAN_VARS = ("CAN_INTERFACE", "CAN_CHANNEL", "CAN_BITRATE", "CAN_CONFIG")
 
@@ -67,11 +67,20 @@ def test_no_bus_named_exits_2(backend: Backend, home: Path) -> None:
     assert done.stdout == ""
 
 
-def test_no_rt_realtime_text_run_exits_0(backend: Backend, home: Path) -> None:
-    emu = backend.emulate("--no-rt")
+def test_no_rt_realtime_text_run_exits_0(backend: Backend, home: Path, tmp_path: Path) -> None:
+    """As test_realtime_1khz_for_10_s: a shared machine stalls processes for tens of ms, so
+    the limits on timing are loose and the collision monitor is off (this test is about the
+    exit, not the timing)."""
+    if IN_VM:
+        pytest.skip("real time is not meaningful under QEMU's software emulation")
+    cfg = write_config(
+        tmp_path, "safety:\n  deadline_tolerance_us: 100000\n  realtime_stale_feedback_ms: 500\n"
+        "collision:\n  enabled: false\ncan:\n  heartbeat_timeout_ms: 2000\n",
+    )
+    emu = backend.emulate("--no-rt", "--config", cfg)
     done = sea_hil(backend, home, "run", "--bus", backend.bus, "--no-rt", "--no-log",
-                   "--duration", "0.5")  # fmt: skip
+                   "--duration", "0.5", "--config", cfg)  # fmt: skip
     emu.stop()
-    assert done.returncode == 0, done.stderr
+    assert done.returncode == 0, done.stderr + done.stdout
     assert "Traceback" not in done.stderr
     assert "realtime" in done.stdout and "normal scheduling (--no-rt)" in done.stdout
