@@ -215,11 +215,6 @@ def resolve_bus(request: BusRequest, written: BusConfig) -> BusSpec:
                    tuple(origins.items()))  # fmt: skip
 
 
-def from_config(cfg: BusConfig) -> BusSpec:
-    """The bus of a YAML ``bus:`` section alone (then python-can's configuration)."""
-    return resolve_bus(BusRequest(), cfg)
-
-
 def ignored_settings(spec: BusSpec) -> list[str]:
     """Settings python-can passes on but this interface does not use, one note each."""
     keys, why = IGNORED.get(spec.interface, ((), ""))

@@ -10,7 +10,7 @@ import can
 import pytest
 
 from sea_hil.config import BusConfig, parse_config
-from sea_hil.errors import UsageError
+from sea_hil.errors import ConfigError, UsageError
 from sea_hil.runtime.bus import BusRequest, parse_option, resolve_bus
 
 from .conftest import BusSpy, Emulator, run_cli
@@ -89,6 +89,20 @@ def test_precedence_flags_then_yaml_then_python_can(
     assert spec.origin("bitrate") == "-b/--bitrate"
     spec = resolve_bus(BusRequest(short="virtual:short"), yaml)
     assert spec.channel == "short"
+
+
+def test_yaml_bus_options_are_typed_and_checked(clean_env: Path) -> None:
+    bus = parse_config("bus:\n  interface: virtual\n  channel: x\n  fd: true\n  options:\n"
+                       "    rx_queue_size: 5000\n    preserve_timestamps: false\n").bus  # fmt: skip
+    assert bus.options == {"rx_queue_size": 5000, "preserve_timestamps": False}
+    spec = resolve_bus(BusRequest(options=(("rx_queue_size", 10),)), bus)
+    assert dict(spec.options) == {"rx_queue_size": 10, "preserve_timestamps": False} and spec.fd
+    assert spec.origin("rx_queue_size") == "--bus-option rx_queue_size"
+    assert spec.origin("preserve_timestamps") == "bus.options.preserve_timestamps"
+    with pytest.raises(ConfigError, match=r"bus\.options\.x"):
+        parse_config("bus:\n  options:\n    x: [1, 2]\n")
+    with pytest.raises(UsageError, match=r"bus\.options\.channel"):
+        resolve_bus(BusRequest(), parse_config("bus:\n  options:\n    channel: can0\n").bus)
 
 
 def test_the_builtin_default_is_gone() -> None:
