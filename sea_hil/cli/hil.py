@@ -22,6 +22,7 @@ from sea_hil.cli.common import (
     resolve_config,
     run_exit_status,
     with_bus,
+    with_exit,
 )
 from sea_hil.cli.exits import EXIT_EPILOG
 from sea_hil.cli.output import fmt_us, metrics_table, to_json
@@ -139,7 +140,7 @@ def cmd_run(args: argparse.Namespace) -> int:
         m["log"] = str(path)
     status = run_exit_status(args, m, sink, path)
     if args.json:
-        print(to_json({**m, "exit_code": int(status.code), "exit_causes": status.to_json()}))
+        print(to_json(with_exit(m, status)))
     else:
         print(f"run: {cfg.controller.kind} on {spec}, {m['mode']}, {m['cycles']} cycles, "
               f"exit: {m['exit']}")

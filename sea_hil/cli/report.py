@@ -11,8 +11,9 @@ import argparse
 from pathlib import Path
 from typing import Any
 
-from sea_hil.cli.common import EXIT_OK
+from sea_hil.cli.common import EXIT_OK, add_run_end, with_exit
 from sea_hil.cli.output import metrics_table, to_json
+from sea_hil.exit_codes import ExitStatus
 from sea_hil.metrics import METRIC_LABELS, fmt_value
 from sea_hil.report.log import RunLog, load_run
 from sea_hil.report.plots import plot_runs
@@ -81,7 +82,8 @@ def cmd_report(args: argparse.Namespace) -> int:
     other = None if args.compare is None else load_run(args.compare)
     if other is None:
         m = report_of(log)
-        print(to_json(m) if args.json else report_text(log, m))
+        print(to_json(with_exit(m, add_run_end(ExitStatus(), m))) if args.json  # the run's exit
+              else report_text(log, m))
     else:
         c = compare(log, other)
         print(to_json(c) if args.json else compare_text(log, other, c))

@@ -4,6 +4,7 @@ was enabled, the drive brought down (disabled, both nodes NMT-stopped)."""
 
 from __future__ import annotations
 
+import json
 import re
 import sys
 from collections.abc import Callable
@@ -135,3 +136,18 @@ def test_missing_matplotlib_is_not_an_internal_error(
     assert code in (0, 2), err
     assert "Traceback" not in err and "internal error" not in err
     assert "matplotlib" in err, err
+
+
+def test_report_json_of_a_faulted_lockstep_run_equals_its_run_json(
+    clean_env: Path, spy: BusSpy, emulator: Emulator, tmp_path: Path,
+    capsys: pytest.CaptureFixture[str],
+) -> None:  # fmt: skip
+    """``report --json`` prints the dict ``run --json`` printed, exit code and causes included."""
+    log = tmp_path / "run.mcap"
+    code, run_out, err = run_cli(capsys, "run", "--lockstep", "--duration", "0.2", "--bus",
+                                 f"virtual:{emulator.channel}", "--faults", "rxerror@0.05",
+                                 "--json", "--out", str(log))  # fmt: skip
+    assert code == 1, err
+    code, report_out, err = run_cli(capsys, "report", str(log), "--json")
+    assert code == 0, err
+    assert json.loads(report_out) == json.loads(run_out)
