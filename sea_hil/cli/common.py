@@ -199,20 +199,9 @@ def report_dropped(sink: RecordSink, path: Path) -> None:
         print(f"sea-hil: warning: the log {path} is incomplete: {st.error}", file=sys.stderr)
 
 
-def add_run_end(status: ExitStatus, m: dict[str, Any]) -> ExitStatus:
-    """Add how a run ended (its summary ``m``, from the run or its log): a trip (1), a stop
-    by signal (130)."""
-    if m["exit"] == "fault":
-        f = (m.get("faults") or [{}])[0]
-        status.add(EXIT_FAULT, f"{f.get('reason', '?')} at {f.get('t_s', math.nan):.3f} s")
-    elif m["exit"] == "interrupted":
-        status.add(EXIT_INTERRUPTED, "stopped by a signal; the drive was brought down")
-    return status
-
-
 def with_exit(m: dict[str, Any], status: ExitStatus) -> dict[str, Any]:
-    """A run summary for ``--json`` with its exit code and causes (``exit_code``,
-    ``exit_causes``), as ``run --json`` prints them and ``report --json`` reads them back."""
+    """A run summary for ``run --json`` with the command's exit code and causes (``exit_code``,
+    ``exit_causes``; ``report --json`` prints the summary without them)."""
     return {**m, "exit_code": int(status.code), "exit_causes": status.to_json()}
 
 
@@ -221,7 +210,12 @@ def run_exit_status(
 ) -> ExitStatus:
     """The command's ExitStatus with what a finished run adds: its trip (1), a stop by signal
     (130), an incomplete log (2, storage). Warns about dropped log records."""
-    status = add_run_end(exit_status(args), m)
+    status = exit_status(args)
+    if m["exit"] == "fault":
+        f = (m.get("faults") or [{}])[0]
+        status.add(EXIT_FAULT, f"{f.get('reason', '?')} at {f.get('t_s', math.nan):.3f} s")
+    elif m["exit"] == "interrupted":
+        status.add(EXIT_INTERRUPTED, "stopped by a signal; the drive was brought down")
     if path is not None:
         report_dropped(sink, path)
         if sink.stats.error:

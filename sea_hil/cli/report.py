@@ -11,9 +11,8 @@ import argparse
 from pathlib import Path
 from typing import Any
 
-from sea_hil.cli.common import EXIT_OK, add_run_end, with_exit
+from sea_hil.cli.common import EXIT_OK
 from sea_hil.cli.output import metrics_table, to_json
-from sea_hil.exit_codes import ExitStatus
 from sea_hil.metrics import METRIC_LABELS, fmt_value
 from sea_hil.report.log import RunLog, load_run
 from sea_hil.report.plots import plot_runs
@@ -27,8 +26,8 @@ Recompute a run's figures from its MCAP log alone (the configuration comes from 
 sea_hil.config record): the metrics of `sim`/`run --json` (static error, overshoot, rise,
 settling, peak current and speed), faults, and the loop timing from /sea/timing (period
 error, compute time, feedback latency, missed deadlines). For a lockstep run `report --json`
-prints exactly the dict the run printed with `--json`; its wall-clock timing is shown in the
-text report only. A truncated log (a killed run) is read up to its last complete chunk and
+prints exactly the dict the run printed with `--json` but the command's own exit_code and
+exit_causes; its wall-clock timing is shown in the text report only. A truncated log (a killed run) is read up to its last complete chunk and
 the report says so."""
 
 REPLAY_HELP = """\
@@ -82,8 +81,7 @@ def cmd_report(args: argparse.Namespace) -> int:
     other = None if args.compare is None else load_run(args.compare)
     if other is None:
         m = report_of(log)
-        print(to_json(with_exit(m, add_run_end(ExitStatus(), m))) if args.json  # the run's exit
-              else report_text(log, m))
+        print(to_json(m) if args.json else report_text(log, m))
     else:
         c = compare(log, other)
         print(to_json(c) if args.json else compare_text(log, other, c))

@@ -138,11 +138,12 @@ def test_missing_matplotlib_is_not_an_internal_error(
     assert "matplotlib" in err, err
 
 
-def test_report_json_of_a_faulted_lockstep_run_equals_its_run_json(
+def test_report_json_of_a_faulted_lockstep_run_is_its_run_json(
     clean_env: Path, spy: BusSpy, emulator: Emulator, tmp_path: Path,
     capsys: pytest.CaptureFixture[str],
 ) -> None:  # fmt: skip
-    """``report --json`` prints the dict ``run --json`` printed, exit code and causes included."""
+    """``report --json`` prints the dict ``run --json`` printed, but the command's exit code and
+    causes (report's own exit is 0: it read the log)."""
     log = tmp_path / "run.mcap"
     code, run_out, err = run_cli(capsys, "run", "--lockstep", "--duration", "0.2", "--bus",
                                  f"virtual:{emulator.channel}", "--faults", "rxerror@0.05",
@@ -150,4 +151,6 @@ def test_report_json_of_a_faulted_lockstep_run_equals_its_run_json(
     assert code == 1, err
     code, report_out, err = run_cli(capsys, "report", str(log), "--json")
     assert code == 0, err
-    assert json.loads(report_out) == json.loads(run_out)
+    run = json.loads(run_out)
+    assert run.pop("exit_code") == 1 and run.pop("exit_causes")[0]["kind"] == "safety fault"
+    assert json.loads(report_out) == run
