@@ -27,8 +27,8 @@ sea_hil.config record): the metrics of `sim`/`run --json` (static error, oversho
 settling, peak current and speed), faults, and the loop timing from /sea/timing (period
 error, compute time, feedback latency, missed deadlines). For a lockstep run `report --json`
 prints exactly the dict the run printed with `--json` but the command's own exit_code and
-exit_causes; its wall-clock timing is shown in the text report only. A truncated log (a killed run) is read up to its last complete chunk and
-the report says so."""
+exit_causes; its wall-clock timing is shown in the text report only. A truncated log (a
+killed run) is read up to its last complete chunk and the report says so."""
 
 REPLAY_HELP = """\
 Rebuild the controller and the safety guard from the log's configuration and step them, as a
