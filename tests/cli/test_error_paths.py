@@ -95,7 +95,7 @@ def test_bus_error_exits_3_and_closes_the_bus(
     assert spy.frames  # it tried (and brought down what it could)
 
 
-def test_interrupt_during_bring_up_exits_130_and_brings_the_drive_down(
+def test_interrupt_in_the_loop_exits_130_and_brings_the_drive_down(
     clean_env: Path, spy: BusSpy, emulator: Emulator, monkeypatch: pytest.MonkeyPatch,
     capsys: pytest.CaptureFixture[str],
 ) -> None:  # fmt: skip
