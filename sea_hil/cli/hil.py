@@ -4,11 +4,10 @@ from __future__ import annotations
 
 import argparse
 import sys
+from contextlib import ExitStack
 from typing import Any
 
 from sea_hil.cli.common import (
-    EXIT_FAULT,
-    EXIT_INTERRUPTED,
     EXIT_OK,
     add_bus_arg,
     add_config_arg,
@@ -20,9 +19,12 @@ from sea_hil.cli.common import (
     bus_spec,
     check_faults,
     log_path,
-    report_dropped,
     resolve_config,
+    run_exit_status,
+    with_bus,
+    with_exit,
 )
+from sea_hil.cli.exits import EXIT_EPILOG
 from sea_hil.cli.help import config_default, run_defaults_text
 from sea_hil.cli.output import fmt_us, metrics_table, to_json
 from sea_hil.cli.plan import (
@@ -80,8 +82,7 @@ def add_parsers(sub: Any) -> None:
                         "drive down safely at the end, on Ctrl-C and on SIGTERM. On a hardware "
                         "interface it first shows its plan and asks (see --yes, --dry-run). "
                         + run_defaults_text(),
-                        epilog="Exit codes: 0 ok, 1 safety fault, 2 bad usage or config, "
-                        "3 bus/device error, 130 interrupted (drive brought down).")
+                        epilog=EXIT_EPILOG)
     add_config_arg(rp)
     add_bus_arg(rp)
     add_controller_args(rp)
@@ -122,7 +123,7 @@ def cmd_emulate(args: argparse.Namespace) -> int:
     if kind.hardware and not args.allow_hardware:
         raise UsageError(f"{spec} is a hardware interface ({kind.kind}): emulate would answer "
                          "as real devices there; pass --allow-hardware if that is meant")
-    bus = open_bus(spec)
+    bus = open_bus(spec)  # closed in the finally below, on every path
     stop: list[str] = []
     try:
         injector = device_injector(cfg)
@@ -157,10 +158,13 @@ def cmd_run(args: argparse.Namespace) -> int:
         return cmd_dry_run(args, cfg, spec, kind)
     if kind.hardware and not args.yes and not sys.stdin.isatty():
         raise UsageError(no_terminal_message(str(spec), kind))  # before the bus is opened
+    cfg = with_bus(cfg, spec)
     path = log_path(args, "run")
-    bus = open_bus(spec)
-    sink = open_recorder(path, cfg, sys.argv, spec, args.config or ())
-    try:
+    with ExitStack() as cleanup:  # on every path: close the log, then the bus
+        bus = open_bus(spec)
+        cleanup.callback(bus.shutdown)
+        sink = open_recorder(path, cfg, sys.argv, spec, args.config or ())  # --out exists: exit 2
+        cleanup.callback(sink.close)
         clocks = clocks_for(round(cfg.controller.period_s * 1e9), lockstep=args.lockstep)
         node = controller_node(cfg, bus, clocks, RunOptions(
             recorder=sink if path else None,
@@ -173,19 +177,16 @@ def cmd_run(args: argparse.Namespace) -> int:
         sink.add_metadata(md.CONFIRMATION, confirmation)  # a refusal is logged too
         check_confirmed(confirmation)
         with stop_on_signals(node.request_stop):
-            res = node.execute()
+            res = node.execute()  # brings the drive down on every path (its finally)
         record_outcome(sink, res)
-    finally:
-        bus.shutdown()
-        sink.close()
     if not args.json and sys.stderr.isatty():
         print(file=sys.stderr)
     m = run_summary(res)
     if path is not None:
-        report_dropped(sink, path)
         m["log"] = str(path)
+    status = run_exit_status(args, m, sink, path)
     if args.json:
-        print(to_json(m))
+        print(to_json(with_exit(m, status)))
     else:
         print(f"run: {cfg.controller.kind} on {spec}, {m['mode']}, {m['cycles']} cycles, "
               f"exit: {m['exit']}")
@@ -193,14 +194,11 @@ def cmd_run(args: argparse.Namespace) -> int:
         if "timing" in m:
             t = m["timing"]
             print(f"  period error p50/p99/max {fmt_us(t['period_error_us'])} µs, "
-                  f"missed deadlines {t['missed_deadlines']}, {t['scheduler']}")
+                  f"missed deadlines {t['missed_deadlines']}, "
+                  f"{t.get('scheduler', 'normal scheduling (--no-rt)')}")
         if path is not None:
             print(f"  log: {path}")
-    if res.exit_reason == "fault":
-        return EXIT_FAULT
-    if res.exit_reason == "interrupted":
-        return EXIT_INTERRUPTED
-    return EXIT_OK
+    return status.code
 
 
 def cmd_dry_run(args: argparse.Namespace, cfg: Config, spec: BusSpec, kind: BusKind) -> int:

@@ -14,7 +14,6 @@ Raises ``UsageError`` when the PNG cannot be written.
 
 from __future__ import annotations
 
-import functools
 import math
 from collections.abc import Sequence
 from pathlib import Path
@@ -24,10 +23,9 @@ from sea_hil.errors import UsageError
 from sea_hil.report.log import RunLog
 
 
-@functools.cache
 def _matplotlib() -> tuple[Any, Any] | None:
     """(Figure, FigureCanvasAgg), imported on first use (not at CLI start-up: ~0.5 s), or None
-    without the optional extra sea-hil[plots]."""
+    without the optional extra sea-hil[plots] (asked again each time: not cached)."""
     try:
         from matplotlib.backends.backend_agg import FigureCanvasAgg
         from matplotlib.figure import Figure
