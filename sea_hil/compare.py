@@ -13,8 +13,7 @@ from typing import Any, get_args
 
 from sea_hil.config import Config, ControllerKind, override
 from sea_hil.runtime.controller import RunResult
-from sea_hil.runtime.session import open_recorder, run_in_process, run_summary
-from sea_hil.sim import simulate
+from sea_hil.runtime.session import open_recorder, run_in_process, run_sim, run_summary, sim_summary
 
 #: Every control law, in the comparison's order.
 CONTROLLERS: tuple[str, ...] = get_args(ControllerKind)
@@ -34,7 +33,7 @@ def grid(cfg: Config, source: str) -> Iterator[tuple[str, float, Config]]:
 
 def compare_sim(cfg: Config) -> list[Row]:
     """The comparison offline (controller + model, no CAN)."""
-    return [{"controller": kind, "load_kg": load, "metrics": simulate(c).metrics()}
+    return [{"controller": kind, "load_kg": load, "metrics": sim_summary(*run_sim(c))}
             for kind, load, c in grid(cfg, "--compare")]
 
 
@@ -53,7 +52,7 @@ def compare_can(
     rows: list[Row] = []
     for kind, load, c in grid(cfg, "demo"):
         path = None if base is None else base.with_name(f"{base.stem}-{kind}-{load:g}kg.mcap")
-        sink = open_recorder(path, c, argv, None, config_files)
+        sink = open_recorder(path, c, argv, None, config_files, block=True)
         try:
             res, _ = run_in_process(c, f"sea-demo-{kind}-{load}",
                                     recorder=sink if path else None)

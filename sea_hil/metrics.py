@@ -1,6 +1,7 @@
-"""Step-response and run metrics, computed from logged signals alone (pure numpy).
+"""Step-response and run metrics, computed online from one cycle at a time (bounded memory).
 
-Used identically by ``sim``, ``run`` and ``report``, so their JSON can be compared key by key.
+Used identically by ``sim``, ``run`` and ``report`` (fed from the log), so their JSON can be
+compared key by key.
 ``METRIC_LABELS`` is the one table of how each figure is named and shown; every printer (the
 CLI's tables, ``report --compare``, the demo report) reads it.
 """
@@ -8,14 +9,11 @@ CLI's tables, ``report --compare``, the demo report) reads it.
 from __future__ import annotations
 
 import math
-from collections.abc import Sequence
+from collections import deque
 from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
-from numpy.typing import NDArray
-
-Array = NDArray[np.float64]
 
 
 @dataclass(frozen=True)
@@ -83,74 +81,218 @@ class StepSpec:
     is_step: bool = True  # False for sine/file references: only tracking metrics
 
 
-def _first_crossing(t: Array, y: Array, level: float) -> float | None:
-    idx = np.flatnonzero(y >= level)
-    return float(t[idx[0]]) if idx.size else None
+class PairwiseSum:
+    """numpy's pairwise summation (``np.add.reduce`` of a contiguous float64 array), online.
 
-
-def step_metrics(
-    t_s: Array,
-    q_rad: Array,
-    q_d_rad: Array,
-    spec: StepSpec,
-    *,
-    window_s: float = 0.2,
-) -> dict[str, float | None]:
-    """Static error, overshoot, rise, settling and 50 % times of a step (degrees, %, s).
-
-    Times are measured from the step. ``static_error_deg`` is mean(q − q_target) over the
-    last ``window_s``; rise time is 10→90 %; settling is the 2 % band, for good.
+    numpy splits n values into halves (rounded down to a multiple of 8) down to blocks of at
+    most 128, sums each block in 8 lanes plus a sequential tail, and adds the halves. The
+    tree depends on n, so it is given up front (``planned``): when exactly ``planned``
+    values are added, ``total()`` equals ``float(np.sum(values))`` bit for bit. Fewer values
+    give the same tree cut short, more a chain of further ``planned``-sized trees: both
+    deterministic functions of the values. Memory: O(log planned).
     """
-    out: dict[str, float | None] = {}
-    last = t_s >= t_s[-1] - window_s + 1e-12
-    if spec.is_step:
-        out["static_error_deg"] = math.degrees(float(np.mean(q_rad[last] - spec.target_rad)))
-    else:
-        out["static_error_deg"] = math.degrees(float(np.mean(q_rad[last] - q_d_rad[last])))
-    out["rms_tracking_error_deg"] = math.degrees(float(np.sqrt(np.mean((q_rad - q_d_rad) ** 2))))
-    span = spec.target_rad - spec.start_rad
-    if not spec.is_step or span == 0.0:
-        out.update(overshoot_pct=None, rise_time_s=None, settling_time_s=None, t50_s=None)
+
+    __slots__ = ("_completed", "_count", "_done", "_i", "_lanes", "_leaf", "_planned", "_stack",
+                 "_tail")
+
+    def __init__(self, planned: int) -> None:
+        self._planned = max(1, planned)
+        self._done = 0.0  # sum of the completed trees
+        self._count = 0  # values in the current tree
+        self._completed = 0  # trees of ``planned`` values done
+        self._stack: list[list[float | int | None]] = []  # [size, left size, left sum]
+        self._descend(self._planned)
+
+    def _descend(self, size: int) -> None:
+        while size > 128:
+            half = size // 2
+            half -= half % 8
+            self._stack.append([size, half, None])
+            size = half
+        self._leaf, self._i = size, 0
+        self._lanes = [0.0] * 8
+        self._tail = 0.0
+
+    def add(self, x: float) -> None:
+        """Add one value."""
+        i, leaf = self._i, self._leaf
+        if leaf < 8:
+            self._tail += x
+        elif i < leaf - leaf % 8:
+            if i < 8:
+                self._lanes[i] = x
+            else:
+                self._lanes[i % 8] += x
+        else:
+            if i == leaf - leaf % 8:
+                self._tail = self._lanes_sum()
+            self._tail += x
+        self._i = i + 1
+        self._count += 1
+        if self._i == leaf:
+            self._up(self._leaf_value())
+
+    def _lanes_sum(self) -> float:
+        r = self._lanes
+        return ((r[0] + r[1]) + (r[2] + r[3])) + ((r[4] + r[5]) + (r[6] + r[7]))
+
+    def _leaf_value(self) -> float:
+        """The current block's sum so far (a cut block: its lanes, then its tail)."""
+        i, leaf = self._i, self._leaf
+        if leaf < 8 or i > leaf - leaf % 8:
+            return self._tail
+        if i == leaf - leaf % 8:
+            return self._lanes_sum()
+        total = 0.0
+        for x in self._lanes[: min(i, 8)]:
+            total += x
+        return total
+
+    def _up(self, value: float) -> None:
+        """A block is complete: fold it into the tree and start the next block."""
+        while self._stack:
+            top = self._stack[-1]
+            if top[2] is None:
+                top[2] = value
+                self._descend(int(top[0] or 0) - int(top[1] or 0))  # the right half
+                return
+            value = float(top[2]) + value
+            self._stack.pop()
+        self._done = value if self._completed == 0 else self._done + value
+        self._completed += 1
+        self._count = 0
+        self._descend(self._planned)
+
+    def total(self) -> float:
+        """The sum of every value added."""
+        if self._count == 0:
+            return self._done
+        value = self._leaf_value()
+        for _size, _half, left in reversed(self._stack):
+            if left is not None:
+                value = float(left) + value
+        return value if self._completed == 0 else self._done + value
+
+
+def _step_fields_none() -> dict[str, float | None]:
+    return {"overshoot_pct": None, "rise_time_s": None, "settling_time_s": None, "t50_s": None}
+
+
+class StepMetrics:
+    """Online ``step_metrics``: static error, RMS tracking error, overshoot, rise, t50 and
+    settling, from one sample at a time, in bounded memory (the last ``window_s`` only).
+
+    Each figure equals the array computation of the whole run bit for bit (the definitions
+    are below; ``tests/test_metrics_online.py`` keeps the array version as the reference).
+    Times are measured from ``spec.step_time_s`` (t = 0 of the metrics: a parameter).
+    ``planned`` is the number of samples the run plans (the RMS sum's tree, ``PairwiseSum``).
+    """
+
+    def __init__(self, spec: StepSpec, planned: int, *, window_s: float = 0.2) -> None:
+        self.spec = spec
+        self.window_s = window_s
+        self._window: deque[tuple[float, float]] = deque()  # (t, static error sample), rad
+        self._t_last = -math.inf
+        self._sq = PairwiseSum(planned)
+        self.count = 0
+        span = spec.target_rad - spec.start_rad
+        self._step = spec.is_step and span != 0.0
+        self._span = span
+        self._after = 0  # samples at or after the step
+        self._y_max = -math.inf
+        self._cross: dict[float, float | None] = {0.1: None, 0.5: None, 0.9: None}
+        self._outside_last = False  # the latest sample is outside the 2 % band
+        self._ever_outside = False
+        self._settled_at: float | None = None  # time of the first sample after the last outside
+
+    def add(self, t_s: float, q_rad: float, q_d_rad: float) -> None:
+        """One sample: time (s since the run's start), position and reference, rad."""
+        spec = self.spec
+        self.count += 1
+        e = q_rad - q_d_rad
+        self._sq.add(e * e)
+        self._t_last = t_s
+        self._window.append((t_s, q_rad - spec.target_rad if spec.is_step else e))
+        edge = t_s - self.window_s + 1e-12
+        while self._window[0][0] < edge:
+            self._window.popleft()
+        if self._step and t_s >= spec.step_time_s:
+            self._step_sample(t_s - spec.step_time_s, (q_rad - spec.start_rad) / self._span)
+
+    def _step_sample(self, t: float, y: float) -> None:
+        self._after += 1
+        self._y_max = max(self._y_max, y)
+        for level, at in self._cross.items():
+            if at is None and y >= level:
+                self._cross[level] = t
+        if abs(y - 1.0) > 0.02:
+            self._outside_last = self._ever_outside = True
+        elif self._outside_last:
+            self._outside_last = False
+            self._settled_at = t
+
+    def result(self) -> dict[str, float | None]:
+        """The figures so far (degrees, %, s); None where undefined."""
+        out: dict[str, float | None] = {}
+        window = np.array([e for _t, e in self._window], dtype=float)
+        out["static_error_deg"] = math.degrees(float(np.mean(window))) if window.size \
+            else math.nan
+        out["rms_tracking_error_deg"] = math.degrees(
+            math.sqrt(self._sq.total() / self.count)) if self.count else math.nan
+        if not self._step:
+            out.update(_step_fields_none())
+            return out
+        out["overshoot_pct"] = max(0.0, self._y_max - 1.0) * 100.0 if self._after else None
+        t10, t50, t90 = self._cross[0.1], self._cross[0.5], self._cross[0.9]
+        out["rise_time_s"] = None if t10 is None or t90 is None else t90 - t10
+        out["t50_s"] = t50
+        if not self._ever_outside:
+            out["settling_time_s"] = 0.0
+        elif self._outside_last:
+            out["settling_time_s"] = None  # never settled
+        else:
+            out["settling_time_s"] = self._settled_at
         return out
-    after = t_s >= spec.step_time_s
-    t = t_s[after] - spec.step_time_s
-    y = (q_rad[after] - spec.start_rad) / span  # normalised: 0 → 1
-    out["overshoot_pct"] = max(0.0, float(np.max(y)) - 1.0) * 100.0 if y.size else None
-    t10, t50, t90 = (_first_crossing(t, y, lv) for lv in (0.1, 0.5, 0.9))
-    out["rise_time_s"] = None if t10 is None or t90 is None else t90 - t10
-    out["t50_s"] = t50
-    outside = np.flatnonzero(np.abs(y - 1.0) > 0.02)
-    if outside.size == 0:
-        out["settling_time_s"] = 0.0
-    elif outside[-1] == y.size - 1:
-        out["settling_time_s"] = None  # never settled
-    else:
-        out["settling_time_s"] = float(t[outside[-1] + 1])
-    return out
 
 
-def peak_abs(values: Sequence[float] | Array) -> float:
-    arr = np.asarray(values, dtype=float)
-    return float(np.max(np.abs(arr))) if arr.size else 0.0
+class RunMetrics:
+    """Online ``run_metrics``: the step figures plus peaks, the cycle count and the faults.
 
+    The figures of ``sea-hil sim --json`` (and the shared part of ``run``/``report``), from
+    one cycle at a time; memory is bounded by the static-error window.
+    """
 
-def run_metrics(
-    t_s: Array,
-    q_rad: Array,
-    q_d_rad: Array,
-    dq_rad_s: Array,
-    current_cmd_permille: Array,
-    current_limit_permille: float,
-    spec: StepSpec,
-    faults: list[dict[str, Any]],
-    contact_torque_nm: Array | None = None,
-) -> dict[str, Any]:
-    """The metrics of ``sea-hil sim --json`` (and the shared part of ``run``/``report``)."""
-    m: dict[str, Any] = dict(step_metrics(t_s, q_rad, q_d_rad, spec))
-    m["peak_current_permille"] = peak_abs(current_cmd_permille)
-    m["current_limit_permille"] = current_limit_permille
-    m["peak_link_speed_dps"] = math.degrees(peak_abs(dq_rad_s))
-    m["peak_contact_torque_nm"] = None if contact_torque_nm is None else peak_abs(contact_torque_nm)
-    m["cycles"] = int(t_s.size)
-    m["faults"] = faults
-    return m
+    def __init__(self, spec: StepSpec, planned: int, current_limit_permille: float) -> None:
+        self.step = StepMetrics(spec, planned)
+        self.current_limit_permille = current_limit_permille
+        self.peak_current = 0.0
+        self.peak_speed = 0.0
+        self.peak_contact: float | None = None
+        self.faults: list[dict[str, Any]] = []  # the latched fault (at most one)
+
+    def add(self, t_s: float, q_rad: float, q_d_rad: float, dq_rad_s: float,
+            current_cmd_permille: float) -> None:  # fmt: skip
+        """One cycle's figures (s, rad, rad, rad/s, ‰)."""
+        self.step.add(t_s, q_rad, q_d_rad)
+        self.peak_current = max(self.peak_current, abs(current_cmd_permille))
+        self.peak_speed = max(self.peak_speed, abs(dq_rad_s))
+
+    def contact(self, torque_nm: float) -> None:
+        """The true contact torque of one cycle (sim only), N·m."""
+        self.peak_contact = max(self.peak_contact or 0.0, abs(torque_nm))
+
+    def fault(self, fault: dict[str, Any]) -> None:
+        """A latched fault (only the first is kept)."""
+        if not self.faults:
+            self.faults.append(fault)
+
+    def result(self) -> dict[str, Any]:
+        """The metrics, keys in the order of ``sim --json``."""
+        m: dict[str, Any] = dict(self.step.result())
+        m["peak_current_permille"] = self.peak_current
+        m["current_limit_permille"] = self.current_limit_permille
+        m["peak_link_speed_dps"] = math.degrees(self.peak_speed)
+        m["peak_contact_torque_nm"] = self.peak_contact
+        m["cycles"] = self.step.count
+        m["faults"] = list(self.faults)
+        return m

@@ -5,35 +5,30 @@ command computed from it acts over [t_{k+d}, t_{k+d+1}) with d = actuation_delay
 a CiA 402 drive in cyclic synchronous torque mode, which applies a target at the next SYNC).
 Positions and currents are quantised exactly as the emulated devices quantise them (encoder
 increments, whole ‰ in the PDOs), so a lockstep CAN run reproduces ``sim`` bit for bit.
+
+Memory is bounded: a run keeps no per-cycle list. ``CycleTally`` computes the metrics online
+and a running digest of every cycle's record; whoever needs the records observes them as
+they are made (``on_cycle``) or reads them back from the MCAP log.
 """
 
 from __future__ import annotations
 
+import hashlib
 import math
 from collections import deque
 from collections.abc import Callable
 from dataclasses import dataclass, field
 from typing import Any
 
-import numpy as np
-
 from sea_hil import build
 from sea_hil.config import Config
 from sea_hil.cycle import CycleRecord
-from sea_hil.metrics import StepSpec, run_metrics
+from sea_hil.metrics import RunMetrics, StepSpec
 from sea_hil.model.encoder import quantise
 from sea_hil.safety.guard import Health
 
-
-@dataclass
-class SimResult:
-    config: Config
-    records: list[CycleRecord] = field(default_factory=list)
-    contact_torque_nm: list[float] = field(default_factory=list)  # true wall torque per cycle
-    true_dq_rad_s: list[float] = field(default_factory=list)
-
-    def metrics(self) -> dict[str, Any]:
-        return result_metrics(self.config, self.records, self.contact_torque_nm)
+#: ``(record, true contact torque N·m, true link speed rad/s)`` of one offline cycle.
+TruthObserver = Callable[[CycleRecord, float, float], None]
 
 
 def step_spec(cfg: Config) -> StepSpec:
@@ -46,41 +41,103 @@ def step_spec(cfg: Config) -> StepSpec:
     )
 
 
+def planned_cycles(cfg: Config) -> int:
+    """The cycles the scenario plans: duration / period."""
+    return round(cfg.scenario.duration_s / cfg.controller.period_s)
+
+
+def run_metrics_for(cfg: Config) -> RunMetrics:
+    """An empty online metrics accumulator for a run of ``cfg``."""
+    return RunMetrics(step_spec(cfg), planned_cycles(cfg), cfg.safety.current_limit_permille)
+
+
+def fault_of(rec: CycleRecord) -> dict[str, Any] | None:
+    """The latched fault shown by one cycle, as reported in JSON (None: no trip)."""
+    st = rec.safe.status
+    if st.reason is None:
+        return None
+    return {"reason": st.reason.name.lower(), "detail": st.detail, "cycle": rec.cycle,
+            "t_s": rec.t_ns * 1e-9}  # fmt: skip
+
+
 def faults_of(records: list[CycleRecord]) -> list[dict[str, Any]]:
     """The latched fault (at most one per run), as reported in JSON."""
     for r in records:
-        st = r.safe.status
-        if st.reason is not None:
-            return [
-                {
-                    "reason": st.reason.name.lower(),
-                    "detail": st.detail,
-                    "cycle": r.cycle,
-                    "t_s": r.t_ns * 1e-9,
-                }
-            ]
+        fault = fault_of(r)
+        if fault is not None:
+            return [fault]
     return []
 
 
-def result_metrics(
-    cfg: Config, records: list[CycleRecord], contact_torque_nm: list[float] | None
-) -> dict[str, Any]:
-    t = np.array([r.t_ns for r in records], dtype=float) * 1e-9
-    return run_metrics(
-        t,
-        np.array([r.q_rad for r in records]),
-        np.array([r.q_d_rad for r in records]),
-        np.array([r.estimates.dq_rad_s for r in records]),
-        np.array([r.safe.current_permille for r in records]),
-        cfg.safety.current_limit_permille,
-        step_spec(cfg),
-        faults_of(records),
-        None if contact_torque_nm is None else np.array(contact_torque_nm),
-    )
+def record_digest_bytes(rec: CycleRecord) -> bytes:
+    """What the digest hashes of one record: its ``repr`` (every field; floats exactly)."""
+    return repr(rec).encode()
 
 
-def simulate(cfg: Config, on_cycle: Callable[[CycleRecord], None] | None = None) -> SimResult:
-    """Run the scenario of ``cfg`` for its duration; returns every cycle's record."""
+class CycleTally:
+    """What a run keeps of its cycles: the online metrics and a running digest.
+
+    ``digest`` is blake2b (16 bytes) over ``record_digest_bytes`` of every record in order:
+    two runs with equal digests produced the same records bit for bit. ``last`` is the
+    latest record. Memory: the metrics window only.
+    """
+
+    def __init__(self, cfg: Config, *, digest: bool = True) -> None:
+        self.metrics = run_metrics_for(cfg)
+        self._hash = hashlib.blake2b(digest_size=16) if digest else None
+        self.last: CycleRecord | None = None
+
+    @property
+    def cycles(self) -> int:
+        return self.metrics.step.count
+
+    def add(self, rec: CycleRecord) -> None:
+        """One cycle's record, in cycle order."""
+        self.metrics.add(rec.t_ns * 1e-9, rec.q_rad, rec.q_d_rad, rec.estimates.dq_rad_s,
+                         rec.safe.current_permille)  # fmt: skip
+        if not self.metrics.faults:
+            fault = fault_of(rec)
+            if fault is not None:
+                self.metrics.fault(fault)
+        if self._hash is not None:
+            self._hash.update(record_digest_bytes(rec))
+        self.last = rec
+
+    @property
+    def digest(self) -> str | None:
+        """Hex digest of the records so far (None: not kept, e.g. in real time)."""
+        return None if self._hash is None else self._hash.hexdigest()
+
+
+@dataclass
+class SimResult:
+    config: Config
+    tally: CycleTally = field(init=False)
+
+    def __post_init__(self) -> None:
+        self.tally = CycleTally(self.config)
+
+    @property
+    def cycles(self) -> int:
+        return self.tally.cycles
+
+    @property
+    def digest(self) -> str | None:
+        return self.tally.digest
+
+    def metrics(self) -> dict[str, Any]:
+        """The figures of ``sim --json`` (without ``events``, which the logger keeps)."""
+        return self.tally.metrics.result()
+
+
+def simulate(
+    cfg: Config,
+    on_cycle: Callable[[CycleRecord], None] | None = None,
+    *,
+    truth: TruthObserver | None = None,
+) -> SimResult:
+    """Run the scenario of ``cfg`` for its duration. Each record goes to ``on_cycle`` and,
+    with the plant's true contact torque and link speed, to ``truth``; none is kept."""
     model = build.make_model(cfg)
     period_s = cfg.controller.period_s
     cycle = build.make_cycle(cfg)
@@ -88,6 +145,7 @@ def simulate(cfg: Config, on_cycle: Callable[[CycleRecord], None] | None = None)
     delay = cfg.controller.actuation_delay_cycles
     pending: deque[float] = deque([0.0] * delay)
     result = SimResult(cfg)
+    tally = result.tally
     healthy = Health()
     n = round(cfg.scenario.duration_s / period_s)
     for k in range(n):
@@ -99,11 +157,13 @@ def simulate(cfg: Config, on_cycle: Callable[[CycleRecord], None] | None = None)
             float(round(s.current_permille)),  # the drive reports whole ‰
             healthy,
         )
-        result.records.append(rec)
-        result.contact_torque_nm.append(model.contact_torque_nm(s.q_rad, s.dq_rad_s))
-        result.true_dq_rad_s.append(s.dq_rad_s)
+        tally.add(rec)
+        contact = model.contact_torque_nm(s.q_rad, s.dq_rad_s)
+        tally.metrics.contact(contact)
         if on_cycle is not None:
             on_cycle(rec)
+        if truth is not None:
+            truth(rec, contact, s.dq_rad_s)
         pending.append(float(round(rec.safe.current_permille)))  # RPDO carries whole ‰
         model.step(pending.popleft())
     return result

@@ -144,7 +144,7 @@ def report_text(log: RunLog, m: dict[str, Any]) -> str:
     events = [e for e in log.events if e.level >= 3]  # warnings and errors
     if events:
         lines.append("  events:")
-        lines += [f"    {e.t_ns * 1e-9:8.3f} s  {e.message}" for e in events]
+        lines += [f"    {e.t_ns * 1e-9:8.3f} s  {e.text}" for e in events]
     return "\n".join(lines)
 
 

@@ -23,12 +23,11 @@ from sea_hil.cli.common import (
 )
 from sea_hil.cli.output import compare_table, metrics_table, to_json
 from sea_hil.compare import any_fault, compare_can, compare_sim
-from sea_hil.cycle import collision_events
+from sea_hil.record.events import EventKind
 from sea_hil.report.demo import write_demo_report
 from sea_hil.report.plots import PLOTS_MISSING, have_matplotlib
 from sea_hil.runtime.controller import RunResult
-from sea_hil.runtime.session import open_recorder, record_sim
-from sea_hil.sim import simulate
+from sea_hil.runtime.session import open_recorder, run_sim, sim_summary
 
 
 def add_sim_parser(sub: Any) -> None:
@@ -67,15 +66,16 @@ def cmd_sim(args: argparse.Namespace) -> int:
         print(to_json(rows) if args.json else compare_table(rows))
         return EXIT_FAULT if any_fault(rows) else EXIT_OK
     path = log_path(args, "sim")
-    result = simulate(cfg)
-    m = result.metrics()
     if path is not None:
-        sink = open_recorder(path, cfg, sys.argv, None, args.config or ())
+        sink = open_recorder(path, cfg, sys.argv, None, args.config or (), block=True)
         try:
-            record_sim(sink, result)
+            result, log = run_sim(cfg, sink)
         finally:
             sink.close()
         report_dropped(sink, path)
+    else:
+        result, log = run_sim(cfg)
+    m = sim_summary(result, log)
     if args.json:
         print(to_json(m))
     else:
@@ -83,13 +83,14 @@ def cmd_sim(args: argparse.Namespace) -> int:
               f"{cfg.scenario.trajectory} to {cfg.scenario.target_deg:g}°, "
               f"{cfg.scenario.duration_s:g} s")
         print(metrics_table(m))
-        for c in collision_events(result.records):
-            print(f"  {c['t_s']:.3f} s: {c['event']}")
+        for e in log.events:
+            if e.kind is EventKind.COLLISION:
+                print(f"  {e.t_ns * 1e-9:.3f} s: {e.text}")
     return EXIT_FAULT if m["faults"] else EXIT_OK
 
 
 def _demo_progress(kind: str, load: float, res: RunResult) -> None:
-    print(f"  {kind:<9} {load:4.2f} kg: {res.exit_reason}, {len(res.records)} cycles "
+    print(f"  {kind:<9} {load:4.2f} kg: {res.exit_reason}, {res.cycles} cycles "
           f"over CAN (virtual bus, lockstep)", file=sys.stderr)
 
 

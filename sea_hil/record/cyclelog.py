@@ -3,26 +3,29 @@
 Each cycle: its state (/sea/state), its events (collision monitor transitions, the trip once,
 worded by ``cycle.trip_text``), and, over CAN, its timing (/sea/timing), every tenth cycle the
 joint states (/sea/joint_states), and frames (/sea/can). Events are also kept in ``events``
-(text only) for the run's result. Nothing here blocks: the sink drops rather than waits.
+(``events.Event``, at most ``MAX_EVENTS``) for the run's result: per transition, not per
+cycle. Whether ``put`` waits for room is the sink's choice (``Recorder(block=...)``).
 """
 
 from __future__ import annotations
 
+from collections.abc import Mapping
 from dataclasses import dataclass
 
-from sea_hil.cycle import CycleRecord, trip_text
+from sea_hil.cycle import CycleRecord
+from sea_hil.record.events import Event, EventKind, Value, cycle_events
 from sea_hil.record.recorder import RecordSink
 from sea_hil.record.schemas import (
     CanFrame,
     JointState,
     JointStates,
-    LogEvent,
     LogLevel,
     SeaChannels,
     add_sea_channels,
 )
 
 JOINT_STATES_EVERY = 10  # cycles between /sea/joint_states messages
+MAX_EVENTS = 1000  # events kept in memory for the result (all are logged)
 
 
 @dataclass(frozen=True, slots=True)
@@ -41,30 +44,37 @@ class CycleLogger:
     def __init__(self, sink: RecordSink | None) -> None:
         self.sink = sink
         self.channels: SeaChannels | None = None if sink is None else add_sea_channels(sink)
-        self.events: list[str] = []
+        self.events: list[Event] = []
+        self.events_omitted = 0  # events past MAX_EVENTS (logged, not kept)
         self._tripped = False
 
     @property
     def logs_frames(self) -> bool:
         return self.channels is not None
 
-    def event(self, t_ns: int, level: LogLevel, text: str) -> None:
+    def event(self, t_ns: int, kind: EventKind, level: LogLevel, text: str,
+              values: Mapping[str, Value] | None = None) -> None:  # fmt: skip
         """An event at ``t_ns`` (ns since the start of the run; clamped at 0)."""
-        self.events.append(text)
+        self.add(Event(max(0, t_ns), kind, level, text, dict(values or {})))
+
+    def add(self, event: Event) -> None:
+        """Keep (up to MAX_EVENTS) and log one event."""
+        if len(self.events) < MAX_EVENTS:
+            self.events.append(event)
+        else:
+            self.events_omitted += 1
         if self.sink is not None and self.channels is not None:
-            t = max(0, t_ns)
-            self.sink.put(self.channels.events, t, LogEvent(t, int(level), text))
+            self.sink.put(self.channels.events, event.t_ns, event.to_log())
 
     def cycle_events(self, rec: CycleRecord) -> None:
         """The events of one cycle: the trip (once, when it latches), a collision transition."""
-        st = rec.safe.status
-        if st.reason is not None and not self._tripped:
-            self._tripped = True
-            self.event(rec.t_ns, LogLevel.ERROR, trip_text(st.reason, st.detail))
-        coll = st.collision
-        if coll is not None and coll.event is not None:
-            level = LogLevel.WARNING if coll.in_contact else LogLevel.INFO
-            self.event(rec.t_ns, level, coll.event)
+        for event in cycle_events(rec, self._tripped):
+            self._tripped = self._tripped or event.kind is EventKind.TRIP
+            self.add(event)
+
+    def events_json(self) -> list[dict[str, object]]:
+        """The ``events`` of ``--json``."""
+        return [e.to_json() for e in self.events]
 
     def state(self, rec: CycleRecord) -> None:
         if self.sink is not None and self.channels is not None:

@@ -2,7 +2,9 @@
 
 ``Recorder.put`` only enqueues a ``(channel, log_time_ns, payload, publish_time_ns)`` tuple
 with ``put_nowait``; when ``queue_size`` records wait already, the record is dropped and counted
-(``Recorder.stats``), never silently. The writer thread converts each payload with its
+(``Recorder.stats``), never silently: real time never blocks. An offline run (``sim``,
+lockstep) opens the recorder with ``block=True``: ``put`` then waits for room, and nothing is
+dropped (the log is the run's record). The writer thread converts each payload with its
 channel's ``encode`` callable, serialises it to JSON and adds it to the current chunk.
 
 Crash safety: the writer closes the current chunk when it holds ``chunk_bytes``
@@ -41,6 +43,7 @@ Encoder = Callable[[Any], dict[str, Any]]
 #: Message records cost 31 bytes of framing on top of their data in the chunk.
 _MESSAGE_OVERHEAD = 31
 _BATCH = 256  # records taken from the queue per lock hold
+_BLOCK_POLL_S = 0.0005  # a blocking put checks for room this often
 _STOP = object()
 _dumps = json.JSONEncoder(separators=(",", ":"), allow_nan=False, check_circular=False).encode
 
@@ -147,7 +150,7 @@ def _library() -> str:
 
 
 class Recorder:
-    """Writes an MCAP file from a background thread; ``put`` never blocks.
+    """Writes an MCAP file from a background thread; ``put`` never blocks (unless ``block``).
 
     ``queue_size`` bounds the records waiting for the writer (exactly with one producer
     thread; each further producer thread may overshoot it by one record).
@@ -172,6 +175,7 @@ class Recorder:
         compression: str | None = None,  # "zstd", "lz4", "none"; None: best installed
         fsync: bool = False,  # also fsync after each chunk (power loss, not just SIGKILL)
         overwrite: bool = False,
+        block: bool = False,  # put waits for room instead of dropping (offline runs only)
     ) -> None:
         if queue_size < 1 or chunk_bytes < 1 or chunk_interval_s <= 0:
             raise ValueError("queue_size, chunk_bytes and chunk_interval_s must be positive")
@@ -184,6 +188,7 @@ class Recorder:
         self._chunk_bytes = chunk_bytes
         self._chunk_interval_s = chunk_interval_s
         self._fsync = fsync
+        self._block = block
         self._lock = threading.Lock()  # guards the mcap Writer and the file
         self._drop_lock = threading.Lock()
         self._channels: dict[str, Channel] = {}
@@ -222,12 +227,20 @@ class Recorder:
     ) -> bool:
         """Enqueue one record; False if it was dropped (queue full or recorder closed).
 
+        With ``block`` a full queue makes it wait for room (dropped only when closed or failed).
         ``log_time_ns``: the sample time of the record, ns (≥ 0) on the run's clock;
         ``publish_time_ns`` defaults to it. ``payload`` must be immutable.
         """
         if self._qsize() < self._queue_size and not self._closed:
             self._put_nowait((channel, log_time_ns, payload, publish_time_ns))
             return True
+        if self._block:
+            while self._qsize() >= self._queue_size and not self._closed and self._error is None \
+                    and self._thread.is_alive():
+                time.sleep(_BLOCK_POLL_S)
+            if not self._closed and self._error is None:
+                self._put_nowait((channel, log_time_ns, payload, publish_time_ns))
+                return True
         with self._drop_lock:
             channel.dropped += 1
         return False

@@ -34,6 +34,10 @@ from typing import Any, NamedTuple
 from sea_hil.record.recorder import Channel, ChannelSpec, RecordSink
 
 _DRAFT = "https://json-schema.org/draft/2020-12/schema"
+#: Versions of the event schema (``events.Event``, on /sea/events) and of /sea/timing;
+#: bumped when a field changes meaning or goes (adding an optional field keeps them).
+EVENT_SCHEMA = "sea_hil.event/1"
+TIMING_SCHEMA = "sea_hil.timing/1"
 
 
 class Kind(Enum):
@@ -232,7 +236,7 @@ class LogLevel(IntEnum):
 
 
 class LogEvent(NamedTuple):
-    """An event or fault, written as a ``foxglove.Log`` message."""
+    """An event or fault, written as a ``foxglove.Log`` message (``events.Event.to_log``)."""
 
     t_ns: int  # event time, ns since the run's start (≥ 0)
     level: int  # a LogLevel
@@ -240,6 +244,8 @@ class LogEvent(NamedTuple):
     name: str = "sea-hil"  # process or node name
     file: str = ""
     line: int = 0
+    kind: str = ""  # an events.EventKind value ("": not written)
+    values: tuple[tuple[str, Any], ...] = ()  # the event's figures (key, value)
 
 
 def _time_schema(description: str) -> dict[str, Any]:
@@ -282,12 +288,23 @@ FOXGLOVE_LOG_SCHEMA: dict[str, Any] = {
     },
     "required": ["timestamp", "level", "message", "name", "file", "line"],
 }
+#: ``/sea/events``: foxglove.Log plus the event's ``kind`` and ``values`` (events.EVENT_SCHEMA;
+#: Foxglove ignores the extra keys; logs older than it have neither).
+SEA_EVENT_LOG_SCHEMA: dict[str, Any] = {
+    **FOXGLOVE_LOG_SCHEMA,
+    "$comment": f"{EVENT_SCHEMA}: foxglove.Log plus kind and values",
+    "properties": {
+        **FOXGLOVE_LOG_SCHEMA["properties"],
+        "kind": {"type": "string", "description": "what the event is (events.EventKind)"},
+        "values": {"type": "object", "description": "the event's figures, SI units"},
+    },
+}
 
 
 def encode_log_event(event: Any) -> dict[str, Any]:
     """``LogEvent`` (or a tuple in its field order) → ``foxglove.Log`` JSON."""
-    t_ns, level, message, name, file, line = event
-    return {
+    t_ns, level, message, name, file, line, *extra = event
+    out: dict[str, Any] = {
         "timestamp": _time(t_ns),
         "level": int(level),
         "message": str(message),
@@ -295,6 +312,18 @@ def encode_log_event(event: Any) -> dict[str, Any]:
         "file": str(file),
         "line": int(line),
     }
+    kind, values = [*extra, "", ()][:2]
+    if kind:
+        out["kind"] = str(kind)
+        out["values"] = {str(k): _json_value(v) for k, v in values}
+    return out
+
+
+def _json_value(value: Any) -> Any:
+    """An event value as JSON: a non-finite float as null."""
+    if isinstance(value, float):
+        return _number(value)
+    return value
 
 
 # --- /joint_states: foxglove.JointStates ---------------------------------------------------
@@ -391,11 +420,12 @@ STATE = ChannelSpec(
 TIMING = ChannelSpec(
     "/sea/timing",
     "sea_hil.Timing",
-    flat_schema("sea_hil.Timing", "Timing of one control cycle", TIMING_FIELDS),
+    {**flat_schema("sea_hil.Timing", "Timing of one control cycle", TIMING_FIELDS),
+     "$comment": TIMING_SCHEMA},
     flat_encoder(TIMING_FIELDS),
 )
 CAN_FRAMES = ChannelSpec("/can/frames", "sea_hil.CanFrame", CAN_FRAME_SCHEMA, encode_can_frame)
-EVENTS = ChannelSpec("/sea/events", "foxglove.Log", FOXGLOVE_LOG_SCHEMA, encode_log_event)
+EVENTS = ChannelSpec("/sea/events", "foxglove.Log", SEA_EVENT_LOG_SCHEMA, encode_log_event)
 JOINT_STATES = ChannelSpec(
     "/joint_states", "foxglove.JointStates", FOXGLOVE_JOINT_STATES_SCHEMA, encode_joint_states
 )

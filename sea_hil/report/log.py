@@ -24,28 +24,15 @@ from sea_hil.config import Config, parse_config
 from sea_hil.errors import ConfigError, UsageError
 from sea_hil.record import LogReader, RecordError, Recovery
 from sea_hil.record import metadata as md
-from sea_hil.summary.run import (
-    OUTCOME,
-    CycleSignals,
-    Outcome,
-    fault_of_reason,
-    timing_of,
-)
+from sea_hil.record.events import Event, event_of_log
+from sea_hil.sim import run_metrics_for
+from sea_hil.summary.run import OUTCOME, Outcome, fault_of_reason, timing_of
 from sea_hil.summary.timing import TimingStats
 
 STATE_TOPIC, TIMING_TOPIC, EVENTS_TOPIC = "/sea/state", "/sea/timing", "/sea/events"
 #: ``/sea/state`` fields that ``replay`` needs (older logs lack the last four).
 REPLAY_FIELDS = ("cycle", "q_rad", "theta_rad", "q_d_rad", "current_meas_permille",
                  "t_ns", "fresh", "torque_request_nm", "torque_cmd_nm")
-
-
-@dataclass(frozen=True)
-class Event:
-    """One ``/sea/events`` message (``foxglove.Log``)."""
-
-    t_ns: int
-    level: int
-    message: str
 
 
 @dataclass
@@ -59,7 +46,7 @@ class RunLog:
     outcome: Outcome | None  # None: a truncated log (the record is written at the end)
     states: list[dict[str, Any]]  # /sea/state messages in log-time order
     timing: dict[int, dict[str, Any]]  # /sea/timing by log time (= the cycle's t_ns)
-    events: list[Event]
+    events: list[Event]  # /sea/events (older logs: kinds inferred from the text)
     recovery: Recovery | None  # set when the file was truncated
     mode: str  # lockstep | realtime | sim: the outcome's, else inferred
     notes: list[str] = field(default_factory=list)  # what the reader had to work around
@@ -80,22 +67,20 @@ class RunLog:
     def t_ns(self) -> list[int]:
         return [int(s["t_ns"]) for s in self.states]
 
-    def signals(self) -> CycleSignals:
-        """The per-cycle signals of the run summary."""
-        faults = []
+    def metrics(self) -> dict[str, Any]:
+        """The run's metrics recomputed online from /sea/state, as the run computed them."""
+        acc = run_metrics_for(self.cfg)
         for s in self.states:
+            acc.add(int(s["t_ns"]) * 1e-9, _num(s.get("q_rad")), _num(s.get("q_d_rad")),
+                    _num(s.get("dq_rad_s")), _num(s.get("current_cmd_permille")))  # fmt: skip
             reason = s.get("fault_reason")
-            if reason is not None:
-                faults = [fault_of_reason(str(reason), int(s["cycle"]), int(s["t_ns"]))]
-                break
-        return CycleSignals(
-            self.t_ns(),
-            self.column("q_rad"),
-            self.column("q_d_rad"),
-            self.column("dq_rad_s"),
-            self.column("current_cmd_permille"),
-            faults,
-        )
+            if reason is not None and not acc.faults:
+                acc.fault(fault_of_reason(str(reason), int(s["cycle"]), int(s["t_ns"])))
+        return acc.result()
+
+    def events_json(self) -> list[dict[str, Any]]:
+        """The ``events`` of ``--json``."""
+        return [e.to_json() for e in self.events]
 
     def timing_stats(self) -> TimingStats | None:
         """Loop timing from /sea/timing (None for a sim log, which has none).
@@ -184,8 +169,7 @@ def load_run(path: str | os.PathLike[str]) -> RunLog:
                 elif msg.topic == TIMING_TOPIC:
                     timing[msg.log_time_ns] = msg.data
                 else:
-                    events.append(Event(msg.log_time_ns, int(msg.data.get("level", 0)),
-                                        str(msg.data.get("message", ""))))
+                    events.append(event_of_log(msg.log_time_ns, msg.data))
     except RecordError as exc:
         raise UsageError(f"not a readable MCAP log: {exc}") from None
     states.sort(key=lambda s: int(s["cycle"]))  # cycle order, as the run computed its metrics

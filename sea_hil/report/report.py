@@ -19,7 +19,8 @@ from sea_hil.summary.run import run_summary_of
 
 def report_of(log: RunLog) -> dict[str, Any]:
     """``sea-hil report --json``: the run's own ``--json`` dict, from the log alone."""
-    m = run_summary_of(log.cfg, log.signals(), log.outcome_or_inferred(), log.timing_stats())
+    m = run_summary_of(log.cfg, log.metrics(), log.outcome_or_inferred(), log.timing_stats(),
+                       log.events_json())
     if log.mode != "sim":  # as `run --json` (with a log) does; `sim --json` has no "log"
         m["log"] = str(log.path)
     if log.outcome is None and "bus" in m:  # counted live, written at the end: not in this log

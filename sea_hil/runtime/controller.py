@@ -38,6 +38,7 @@ from sea_hil.config import Config
 from sea_hil.cycle import CycleRecord
 from sea_hil.errors import BusError, FeedbackTimeout, driver_errors
 from sea_hil.record.cyclelog import CycleLogger, TimingRecord
+from sea_hil.record.events import Event, EventKind
 from sea_hil.record.recorder import RecordSink
 from sea_hil.record.schemas import LogLevel
 from sea_hil.runtime.clock import Clocks, RealtimeSetup, try_realtime
@@ -45,6 +46,7 @@ from sea_hil.runtime.health import HealthCheck
 from sea_hil.runtime.link import Link, LinkSample
 from sea_hil.safety.guard import Health
 from sea_hil.safety.watchdog import Trip
+from sea_hil.sim import CycleTally
 from sea_hil.summary.bus import BusStats
 from sea_hil.summary.timing import TimingStats
 
@@ -63,22 +65,31 @@ class RunOptions:
     feedback_budget_ns: int = 800_000  # real time: wait this long after SYNC for TPDOs
     recorder: RecordSink | None = None
     status_line: Callable[[CycleRecord], None] | None = None  # every ~0.1 s
+    on_cycle: Callable[[CycleRecord], None] | None = None  # every record (none is kept)
     deadline_tolerance_us: float | None = None  # None: safety.deadline_tolerance_us
 
 
 @dataclass
 class RunResult:
+    """What a run keeps: online metrics and a digest of its records (``tally``; the records
+    themselves go to the log and to ``RunOptions.on_cycle``), timing, bus counts, events."""
+
     cfg: Config
     lockstep: bool
-    records: list[CycleRecord] = field(default_factory=list)
+    tally: CycleTally
     exit_reason: str = "completed"  # completed | fault | interrupted
     fault: Trip | None = None
     timing: TimingStats = field(default_factory=TimingStats)
     bus: BusStats = field(default_factory=lambda: BusStats(1_000_000))
     realtime: RealtimeSetup | None = None
     identities: dict[str, DeviceIdentity] = field(default_factory=dict)
-    events: list[str] = field(default_factory=list)
+    events: list[Event] = field(default_factory=list)  # at most record.cyclelog.MAX_EVENTS
     wall_s: float = 0.0
+
+    @property
+    def cycles(self) -> int:
+        """Cycles run (skipped ones included)."""
+        return self.tally.cycles
 
 
 class ControllerNode:
@@ -111,7 +122,8 @@ class ControllerNode:
         self.cycle = build.make_cycle(cfg, realtime=clocks.realtime)
         self.log = CycleLogger(options.recorder)
         self.result = RunResult(
-            cfg, not clocks.realtime, bus=BusStats(cfg.bus.bitrate), events=self.log.events
+            cfg, not clocks.realtime, CycleTally(cfg, digest=not clocks.realtime),
+            bus=BusStats(cfg.bus.bitrate), events=self.log.events,
         )
         self.tolerance_us = (
             cfg.safety.deadline_tolerance_us
@@ -174,12 +186,12 @@ class ControllerNode:
         link.heartbeat_if_due()
         for node in (c.drive_node, c.encoder_node):
             send_nmt(self.bus, NmtCommand.START, node)
-        self.log.event(0, LogLevel.INFO, "devices configured and started")
+        self.log.event(0, EventKind.BRINGUP, LogLevel.INFO, "devices configured and started")
         self.drive.request(
             DriveTarget.FAULT_RESET if self.drive.state is DriveState.FAULT else DriveTarget.ENABLED
         )
         self._walk(DriveTarget.ENABLED, ENABLE_TIMEOUT_NS)
-        self.log.event(0, LogLevel.INFO, "drive OPERATION ENABLED")
+        self.log.event(0, EventKind.BRINGUP, LogLevel.INFO, "drive OPERATION ENABLED")
 
     def _walk(self, target: DriveTarget, timeout_ns: int) -> None:
         """SYNC cycles with zero torque until the drive reaches ``target``.
@@ -241,7 +253,8 @@ class ControllerNode:
                 break
             if self._stop is not None:
                 res.exit_reason = "interrupted"
-                self.log.event(rec.t_ns, LogLevel.WARNING, f"stop requested: {self._stop}")
+                self.log.event(rec.t_ns, EventKind.STOP, LogLevel.WARNING,
+                               f"stop requested: {self._stop}", {"reason": self._stop})
                 break
         link.end_run()
         clocks.end_run()
@@ -291,8 +304,7 @@ class ControllerNode:
         res = self.result
         res.timing.add(wake_err_ns / 1e3, compute_us, latency_us if sample.complete else None,
                        overrun, late_us)  # fmt: skip
-        res.records.append(rec)
-        self.log.state(rec)
+        self._keep(rec)
         self.log.timing(rec, TimingRecord(wake_err_ns / 1e3, compute_us, latency_us, overrun))
         status = self.opt.status_line
         if status is not None and rec.cycle % max(1, round(0.1e9 / self.period_ns)) == 0:
@@ -321,9 +333,15 @@ class ControllerNode:
         for j in range(behind):
             skipped = self.cycle.step(k + j, rec.q_rad, rec.theta_rad, rec.current_meas_permille,
                                       stale, rec.t_ns + (j + 1) * step_ns)  # fmt: skip
-            self.result.records.append(skipped)
-            self.log.state(skipped)
+            self._keep(skipped)
         return behind
+
+    def _keep(self, rec: CycleRecord) -> None:
+        """A cycle's record: into the tally and the log, to ``on_cycle``; not kept."""
+        self.result.tally.add(rec)
+        self.log.state(rec)
+        if self.opt.on_cycle is not None:
+            self.opt.on_cycle(rec)
 
     # --- bring-down -----------------------------------------------------------------------------
     def bring_down(self) -> None:

@@ -26,8 +26,8 @@ from sea_hil.runtime.controller import ControllerNode, RunOptions, RunResult
 from sea_hil.runtime.emulator import PlantEmulator
 from sea_hil.runtime.inject.device_filter import device_injector
 from sea_hil.runtime.inject.host_bus import wrap_host_bus
-from sea_hil.sim import SimResult
-from sea_hil.summary.run import OUTCOME, Outcome, run_summary_of, signals_of_records
+from sea_hil.sim import SimResult, simulate
+from sea_hil.summary.run import OUTCOME, Outcome, run_summary_of
 from sea_hil.summary.run import cyclic_bus_load_pct as cyclic_bus_load_pct
 
 RUNS_DIR = Path("runs")
@@ -45,8 +45,12 @@ def open_recorder(
     argv: Sequence[str],
     spec: BusSpec | None,
     config_files: Sequence[str] = (),
+    *,
+    block: bool = False,
 ) -> RecordSink:
     """A Recorder writing ``path`` with the run's metadata, or a NullRecorder for None.
+
+    ``block``: an offline run (sim, lockstep) waits for the recorder rather than drop.
 
     Raises RecordError when the file cannot be created.
     """
@@ -72,6 +76,7 @@ def open_recorder(
             md.CONTROLLER: params,
         },
         attachments=attachments,
+        block=block,
     )
 
 
@@ -98,7 +103,7 @@ def run_outcome(res: RunResult, log_dropped: int = 0) -> Outcome:
     return Outcome(
         mode="lockstep" if res.lockstep else "realtime",
         exit_reason=res.exit_reason,
-        cycles=len(res.records),
+        cycles=res.cycles,
         send_errors=res.bus.send_errors,
         send_retries=res.bus.send_retries,
         frames_tx=res.bus.frames_tx,
@@ -117,7 +122,8 @@ def run_outcome(res: RunResult, log_dropped: int = 0) -> Outcome:
 def run_summary(res: RunResult) -> dict[str, Any]:
     """``run --json``: the sim metrics, plus timing and bus figures (``run_summary_of``,
     which ``sea-hil report`` calls on the same figures read back from the log)."""
-    return run_summary_of(res.cfg, signals_of_records(res.records), run_outcome(res), res.timing)
+    return run_summary_of(res.cfg, res.tally.metrics.result(), run_outcome(res), res.timing,
+                          [e.to_json() for e in res.events])
 
 
 def record_outcome(sink: RecordSink, res: RunResult) -> None:
@@ -125,22 +131,33 @@ def record_outcome(sink: RecordSink, res: RunResult) -> None:
     sink.add_metadata(OUTCOME, run_outcome(res, sink.stats.dropped).to_metadata())
 
 
-def record_sim(sink: RecordSink, result: SimResult) -> None:
-    """Log an offline run as a CAN run logs its cycles (``CycleLogger``: states, collision
-    events, the trip), then the outcome."""
+def run_sim(cfg: Config, sink: RecordSink | None = None) -> tuple[SimResult, CycleLogger]:
+    """``simulate`` with every cycle logged as a CAN run logs it (``CycleLogger``: states,
+    collision events, the trip) as it is made, then the outcome; returns the result and the
+    logger (its ``events``). Nothing per cycle is kept in memory."""
     log = CycleLogger(sink)
-    for r in result.records:
-        log.state(r)
-        log.cycle_events(r)
-    m = result.metrics()
-    outcome = Outcome(
-        mode="sim",
-        exit_reason="fault" if m["faults"] else "completed",
-        cycles=len(result.records),
-        peak_contact_torque_nm=m["peak_contact_torque_nm"],
-        log_dropped=sink.stats.dropped,
-    )
-    sink.add_metadata(OUTCOME, outcome.to_metadata())
+
+    def observe(rec: CycleRecord) -> None:
+        log.state(rec)
+        log.cycle_events(rec)
+
+    result = simulate(cfg, observe)
+    if sink is not None:
+        m = result.metrics()
+        outcome = Outcome(
+            mode="sim",
+            exit_reason="fault" if m["faults"] else "completed",
+            cycles=result.cycles,
+            peak_contact_torque_nm=m["peak_contact_torque_nm"],
+            log_dropped=sink.stats.dropped,
+        )
+        sink.add_metadata(OUTCOME, outcome.to_metadata())
+    return result, log
+
+
+def sim_summary(result: SimResult, log: CycleLogger) -> dict[str, Any]:
+    """``sim --json``: the metrics, then the ``events``."""
+    return {**result.metrics(), "events": log.events_json()}
 
 
 def status_printer(stream: Any = None) -> Callable[[CycleRecord], None] | None:

@@ -1,10 +1,10 @@
 """The summary of a run, from plain inputs: what ``run --json`` prints and ``report --json`` reads.
 
-One implementation for both sides. A live run hands in its ``CycleRecord`` list and its
-``RunResult`` figures (``sea_hil.runtime.session.run_summary``); ``sea-hil report`` hands in
-the same values read back from the MCAP log (``/sea/state``, ``/sea/timing`` and the
-``sea_hil.outcome`` metadata record). JSON floats round-trip exactly, so for a lockstep run
-both give the same dict, key by key.
+One implementation for both sides. A live run hands in its online metrics (``CycleTally``),
+events and ``RunResult`` figures (``sea_hil.runtime.session.run_summary``); ``sea-hil
+report`` hands in the same metrics recomputed online from the MCAP log (``/sea/state``,
+``/sea/timing``, ``/sea/events`` and the ``sea_hil.outcome`` metadata record). JSON floats
+round-trip exactly, so for a lockstep run both give the same dict, key by key.
 
 ``Outcome`` is the ``sea_hil.outcome`` metadata record written when a recording closes: how
 the run ended and the counts that are not per-cycle data (bus frames, send errors, wall time).
@@ -18,13 +18,9 @@ from collections.abc import Iterable, Mapping, Sequence
 from dataclasses import dataclass, fields
 from typing import Any
 
-import numpy as np
-
 from sea_hil.config import Config
-from sea_hil.cycle import CycleRecord, parse_trip
+from sea_hil.cycle import parse_trip
 from sea_hil.errors import ConfigError
-from sea_hil.metrics import run_metrics
-from sea_hil.sim import faults_of, step_spec
 from sea_hil.summary.bus import BusStats, frame_bits
 from sea_hil.summary.timing import TimingStats
 
@@ -39,32 +35,8 @@ def cyclic_bus_load_pct(cfg: Config) -> float:
     return 100.0 * bits / (cfg.controller.period_s * cfg.bus.bitrate)
 
 
-@dataclass(frozen=True)
-class CycleSignals:
-    """The per-cycle signals the summary reads, one entry per cycle in cycle order."""
-
-    t_ns: Sequence[int]  # sample time, ns since the run's start
-    q_rad: Sequence[float]
-    q_d_rad: Sequence[float]
-    dq_rad_s: Sequence[float]
-    current_cmd_permille: Sequence[float]
-    faults: list[dict[str, Any]]  # the latched fault (at most one), as ``sim.faults_of``
-
-
-def signals_of_records(records: Sequence[CycleRecord]) -> CycleSignals:
-    """The signals of a live run (or ``sim``)."""
-    return CycleSignals(
-        [r.t_ns for r in records],
-        [r.q_rad for r in records],
-        [r.q_d_rad for r in records],
-        [r.estimates.dq_rad_s for r in records],
-        [r.safe.current_permille for r in records],
-        faults_of(list(records)),
-    )
-
-
 def fault_of_reason(text: str, cycle: int, t_ns: int) -> dict[str, Any]:
-    """A logged ``fault_reason`` (``cycle.trip_text``) → the fault as ``sim.faults_of``
+    """A logged ``fault_reason`` (``cycle.trip_text``) → the fault as ``sim.fault_of``
     reports it."""
     trip = parse_trip(text)
     reason, detail = (text, "") if trip is None else (trip[0].name.lower(), trip[1])
@@ -151,28 +123,24 @@ def timing_of(
 
 
 def run_summary_of(
-    cfg: Config, signals: CycleSignals, outcome: Outcome, timing: TimingStats | None
+    cfg: Config,
+    metrics: Mapping[str, Any],
+    outcome: Outcome,
+    timing: TimingStats | None,
+    events: Sequence[Mapping[str, Any]],
 ) -> dict[str, Any]:
-    """``run --json`` (``sim --json`` for mode "sim"): the metrics, plus timing and bus figures.
+    """``run --json`` (``sim --json`` for mode "sim"): the metrics (``RunMetrics.result``),
+    timing and bus figures, and last the ``events`` (``record.events.Event.to_json``).
 
     In lockstep every figure is a function of the cycle data alone, so two runs print
     identical JSON; wall-clock timing and frame counts (heartbeats are wall-clock) are only
     reported in real time (the MCAP log has them in both modes). ``timing`` is needed in
     real time only.
     """
-    m = run_metrics(
-        np.array(signals.t_ns, dtype=float) * 1e-9,
-        np.array(signals.q_rad, dtype=float),
-        np.array(signals.q_d_rad, dtype=float),
-        np.array(signals.dq_rad_s, dtype=float),
-        np.array(signals.current_cmd_permille, dtype=float),
-        cfg.safety.current_limit_permille,
-        step_spec(cfg),
-        signals.faults,
-        None,
-    )
+    m = dict(metrics)
     if outcome.mode == "sim":
         m["peak_contact_torque_nm"] = outcome.peak_contact_torque_nm
+        m["events"] = [dict(e) for e in events]
         return m
     m["mode"] = outcome.mode
     m["exit"] = outcome.exit_reason
@@ -187,4 +155,5 @@ def run_summary_of(
             m["timing"]["scheduler"] = outcome.scheduler
         if outcome.affinity is not None:
             m["timing"]["affinity"] = outcome.affinity
+    m["events"] = [dict(e) for e in events]
     return m
