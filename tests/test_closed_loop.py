@@ -9,9 +9,9 @@ from typing import Any
 
 import numpy as np
 import pytest
-from helpers import config
+from helpers import Trace, config, traced_sim
 
-from sea_hil.sim import SimResult, simulate
+from sea_hil.sim import simulate
 
 K_F, J_A, G0, M0 = 125.478, 0.345, 8.856, 1.5
 OMEGA = math.sqrt(K_F / J_A)
@@ -19,13 +19,13 @@ TARGET = math.pi / 2
 
 
 @cache
-def run(kind: str, load_kg: float = 1.5, **extra: Any) -> SimResult:
-    return simulate(config(**{"controller.kind": kind, "plant.load_kg": load_kg}, **extra))
+def run(kind: str, load_kg: float = 1.5, **extra: Any) -> Trace:
+    return traced_sim(config(**{"controller.kind": kind, "plant.load_kg": load_kg}, **extra))
 
 
 def test_rrc_step_follows_omega4_over_s_plus_omega_4() -> None:
     """Horizontal axis (no gravity), nominal load: q = ω⁴/(s+ω)⁴·q_d within 1 % of the step."""
-    res = simulate(config(**{"controller.kind": "rrc", "plant.gravity_torque_nm": 0.0}))
+    res = traced_sim(config(**{"controller.kind": "rrc", "plant.gravity_torque_nm": 0.0}))
     t = np.array([r.t_ns for r in res.records]) * 1e-9
     q = np.array([r.q_rad for r in res.records])
     wt = OMEGA * t
@@ -104,12 +104,12 @@ def test_runs_are_deterministic_and_never_read_the_clock(monkeypatch: pytest.Mon
     a = simulate(cfg)
     b = simulate(cfg)
     monkeypatch.undo()
-    assert a.records == b.records
+    assert a.digest is not None and a.digest == b.digest
     assert a.metrics() == b.metrics()
 
 
 def test_current_limit_is_respected_on_every_cycle() -> None:
-    res = simulate(
+    res = traced_sim(
         config(
             **{
                 "controller.kind": "rrc",

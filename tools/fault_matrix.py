@@ -18,13 +18,14 @@ import argparse
 import math
 import sys
 import tempfile
+from collections import deque
 from collections.abc import Iterable
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
 from sea_hil.config import Config, load_config, override
-from sea_hil.cycle import CycleRecord, collision_events
+from sea_hil.cycle import CycleRecord
 from sea_hil.record.reader import LogReader
 from sea_hil.record.recorder import Recorder
 from sea_hil.runtime.clock import SteppedClocks
@@ -158,12 +159,13 @@ class CaseResult:
     stale_cycles: int
     max_stale_run: int
     collisions: int
-    events: list[str]
+    events: list[dict[str, Any]]  # the run's events (record.events.Event.to_json)
     send_retries: int
     send_errors: int
+    quiet_after_latch: bool  # zero current and quick stop on every cycle from the latch on
+    digest: str | None  # of every cycle's record (sim.CycleTally): equal runs, equal digests
     log_cycles_continuous: bool | None = None  # checked when a log was written
     log_events: list[str] | None = None
-    records: list[CycleRecord] = field(default_factory=list, repr=False)
     contact_torque_nm: list[float] = field(default_factory=list, repr=False)  # plant, per cycle
 
     @property
@@ -204,16 +206,38 @@ def run_case(
     """One matrix row, in process on a ``virtual`` bus, lockstep, with a fake wall clock
     (1 ms per wait), so heartbeats and timeouts are as reproducible as the control data."""
     cfg = case_config(case, base)
-    res, contact = _run_pair(cfg, channel, log_path)
-    out = _case_result(case, cfg, res, contact)
+    watch = _Watch()
+    res, contact = _run_pair(cfg, channel, log_path, watch)
+    out = _case_result(case, cfg, res, contact, watch)
     if log_path:
-        out.log_cycles_continuous, out.log_events = _check_log(log_path, len(res.records))
+        out.log_cycles_continuous, out.log_events = _check_log(log_path, res.cycles)
     return out
 
 
-def _run_pair(cfg: Config, channel: str, log_path: str | None) -> tuple[RunResult, list[float]]:
+class _Watch:
+    """The row's figures from each record as it is made (no record is kept)."""
+
+    def __init__(self) -> None:
+        self.stale = self.run = self.best_run = 0
+        self.latched: int | None = None
+        self.peak_current = 0.0
+        self.quiet_after_latch = True
+
+    def __call__(self, r: CycleRecord) -> None:
+        self.run = self.run + 1 if not r.fresh else 0
+        self.stale += not r.fresh
+        self.best_run = max(self.best_run, self.run)
+        self.peak_current = max(self.peak_current, abs(r.safe.current_permille))
+        if self.latched is None and r.safe.quick_stop:
+            self.latched = r.cycle
+        if self.latched is not None:
+            self.quiet_after_latch &= r.safe.current_permille == 0.0 and r.safe.quick_stop
+
+
+def _run_pair(cfg: Config, channel: str, log_path: str | None,
+              watch: _Watch) -> tuple[RunResult, list[float]]:  # fmt: skip
     """The run, and the plant's contact torque (N·m) at each SYNC of it."""
-    recorder = Recorder(log_path, overwrite=True) if log_path else None
+    recorder = Recorder(log_path, overwrite=True, block=True) if log_path else None
     contact: list[float] = []
 
     def watch_contact(emu: PlantEmulator) -> None:
@@ -225,7 +249,8 @@ def _run_pair(cfg: Config, channel: str, log_path: str | None) -> tuple[RunResul
 
     try:
         clocks = SteppedClocks(round(cfg.controller.period_s * 1e9), step_ns=1_000_000)
-        pair = in_process_pair(cfg, channel, clocks=clocks, options=RunOptions(recorder=recorder),
+        options = RunOptions(recorder=recorder, on_cycle=watch)
+        pair = in_process_pair(cfg, channel, clocks=clocks, options=options,
                                on_emulator=watch_contact)  # fmt: skip
         try:
             res = pair.node.execute()
@@ -251,31 +276,29 @@ def _onset_cycle(case: MatrixCase, cfg: Config, contact: list[float]) -> int | N
 
 
 def _case_result(
-    case: MatrixCase, cfg: Config, res: RunResult, contact: list[float]
+    case: MatrixCase, cfg: Config, res: RunResult, contact: list[float], watch: _Watch
 ) -> CaseResult:
-    stale = [not r.fresh for r in res.records]
-    run = best = 0
-    for s in stale:
-        run = run + 1 if s else 0
-        best = max(best, run)
+    events = [e.to_json() for e in res.events]
     return CaseResult(
         case=case,
         exit_reason=res.exit_reason,
         reason=None if res.fault is None else res.fault.reason.name,
         detail="" if res.fault is None else res.fault.detail,
-        cycles=len(res.records),
+        cycles=res.cycles,
         onset_cycle=_onset_cycle(case, cfg, contact),
-        latched_cycle=next((r.cycle for r in res.records if r.safe.quick_stop), None),
-        peak_current_permille=max((abs(r.safe.current_permille) for r in res.records), default=0.0),
+        latched_cycle=watch.latched,
+        peak_current_permille=watch.peak_current,
         current_limit_permille=cfg.safety.current_limit_permille,
         peak_contact_torque_nm=max(contact, default=0.0),
-        stale_cycles=sum(stale),
-        max_stale_run=best,
-        collisions=sum(1 for e in collision_events(res.records) if e["state"] == "contact"),
-        events=list(res.events),
+        stale_cycles=watch.stale,
+        max_stale_run=watch.best_run,
+        collisions=sum(1 for e in events
+                       if e["kind"] == "collision" and e["values"].get("state") == "contact"),
+        events=events,
         send_retries=res.bus.send_retries,
         send_errors=res.bus.send_errors,
-        records=res.records,
+        quiet_after_latch=watch.quiet_after_latch,
+        digest=res.tally.digest,
         contact_torque_nm=contact,
     )
 
@@ -364,24 +387,33 @@ def wall_row(kind: str, stiffness: float, reaction: bool, limits: bool = True) -
     if not limits:
         keys.update(NO_LIMITS)
     cfg = override(load_config(None), "fault_matrix", **keys)
-    res = simulate(cfg)
-    ct = res.contact_torque_nm
+    ct: list[float] = []
+    speed: deque[float] = deque(maxlen=200)
+    current: list[float] = []
+    events: list[int] = []  # cycles of the collision monitor's transitions
+
+    def truth(rec: CycleRecord, contact_nm: float, dq: float) -> None:
+        ct.append(contact_nm)
+        speed.append(dq)
+        current.append(abs(rec.safe.current_permille))
+        if rec.safe.status.collision is not None and rec.safe.status.collision.event:
+            events.append(rec.cycle)
+
+    res = simulate(cfg, truth=truth)
     k0 = next((k for k, c in enumerate(ct) if c > 0.0), len(ct))
     after = k0 + 300  # the impact is over 0.3 s after the first contact
     m = res.metrics()
     faults = m["faults"]
-    events = collision_events(res.records)
     return {
         "kind": kind, "stiffness": stiffness, "reaction": reaction, "limits": limits,
         "peak_contact": max(ct), "sustained_contact": max(ct[after:], default=0.0),
         "peak_current": m["peak_current_permille"],
-        "contact_current": max((abs(r.safe.current_permille) for r in res.records[k0:]),
-                               default=0.0),
+        "contact_current": max(current[k0:], default=0.0),
         "limit": cfg.safety.current_limit_permille,
         "fault": faults[0]["reason"] if faults else None,
-        "detected_ms": events[0]["cycle"] - k0 if events else None,
-        "final_speed_dps": math.degrees(max(abs(v) for v in res.true_dq_rad_s[-200:])),
-        "records": res.records,
+        "detected_ms": events[0] - k0 if events else None,
+        "final_speed_dps": math.degrees(max(abs(v) for v in speed)),
+        "digest": res.digest,
     }
 
 
@@ -423,7 +455,7 @@ def walls_markdown(check_can: bool) -> str:
             can_run = run_case(case, f"fault-matrix-wall-{ke:g}")
             sim = next(r for r in rows if r["kind"] == "l1rrc" and r["stiffness"] == ke
                        and r["reaction"])
-            same.append(repr(can_run.records) == repr(sim["records"]))
+            same.append(can_run.digest == sim["digest"])
         text += (
             "\nOver CAN (in-process lockstep, L1-RRC with the reaction, K_e = "
             + ", ".join(f"{k:g}" for k in STIFFNESSES)

@@ -243,10 +243,12 @@ def run_in_process(
     *,
     recorder: RecordSink | None = None,
     on_emulator: Callable[[PlantEmulator], None] | None = None,
+    on_cycle: Callable[[CycleRecord], None] | None = None,
 ) -> tuple[RunResult, PlantEmulator]:
     """``in_process_pair`` run once (``execute``; SIGINT/SIGTERM stop it). A ``recorder``
-    also gets the closing ``sea_hil.outcome`` record; the caller closes it."""
-    pair = in_process_pair(cfg, channel, options=RunOptions(recorder=recorder),
+    also gets the closing ``sea_hil.outcome`` record; the caller closes it. ``on_cycle``
+    sees every record (none is kept)."""
+    pair = in_process_pair(cfg, channel, options=RunOptions(recorder=recorder, on_cycle=on_cycle),
                            on_emulator=on_emulator)  # fmt: skip
     try:
         with stop_on_signals(pair.node.request_stop):

@@ -17,8 +17,7 @@ def test_fault_ends_in_its_expected_state(case: MatrixCase, tmp_path: Path) -> N
     path = tmp_path / "run.mcap"
     r = run_case(case, f"matrix-{MATRIX.index(case)}", str(path))
     assert r.ok, (r.exit_reason, r.reason, r.detail, r.reaction_cycles, r.peak_current_permille)
-    for rec in r.records:
-        assert abs(rec.safe.current_permille) <= r.current_limit_permille
+    assert r.peak_current_permille <= r.current_limit_permille  # on every cycle
     # the log: every cycle 0..n−1 once and in order, up to and after the fault
     assert r.log_cycles_continuous is True
     assert r.log_events is not None
@@ -31,7 +30,7 @@ def test_fault_ends_in_its_expected_state(case: MatrixCase, tmp_path: Path) -> N
         # after the latch: zero current and quick stop on every cycle
         k = r.latched_cycle
         assert k is not None
-        assert all(x.safe.current_permille == 0.0 and x.safe.quick_stop for x in r.records[k:])
+        assert r.quiet_after_latch
     if "collision" not in case.name and not case.spec.startswith(("wall", "freeze")):
         assert r.collisions == 0, "a fault that is no contact must not read as one"
 
@@ -48,7 +47,7 @@ def test_named_reactions() -> None:
     assert r.send_retries > 50 and r.send_errors == 0  # retried within the cycle
     r = run_case(by["wall at 45°, K_e = 5000"], "matrix-named-wall")
     assert r.collisions >= 1 and r.peak_contact_torque_nm < 250.0
-    assert any("collision at" in e for e in r.events)
+    assert any("collision at" in e["text"] and e["kind"] == "collision" for e in r.events)
 
 
 def test_a_seeded_fault_run_is_reproducible() -> None:
@@ -56,7 +55,7 @@ def test_a_seeded_fault_run_is_reproducible() -> None:
     a = run_case(case, "matrix-repro-a")
     b = run_case(case, "matrix-repro-b")
     assert a.stale_cycles > 5 and a.send_retries > 0
-    assert repr(a.records) == repr(b.records)
+    assert a.digest is not None and a.digest == b.digest
     other = run_case(MatrixCase("loss", "drop=0.02,noise=2,enobufs=0.05,seed=8", "completed", ""),
                      "matrix-repro-c")
-    assert repr(other.records) != repr(a.records)
+    assert other.digest != a.digest

@@ -6,7 +6,7 @@ from __future__ import annotations
 import math
 
 import pytest
-from helpers import config
+from helpers import config, traced_sim
 
 from sea_hil import build
 from sea_hil.config import to_dict
@@ -86,7 +86,7 @@ def test_a_load_change_is_a_jump_in_gravity_and_inertia() -> None:
     base = config(**{"scenario.duration_s": 2.5})
     sudden = config(**{"scenario.duration_s": 2.5, "faults.spec": "load=3@1"})
     assert isinstance(build.make_model(sudden), ScheduledSeaModel)
-    a, b = simulate(base), simulate(sudden)
+    a, b = traced_sim(base), traced_sim(sudden)
     assert [r.q_rad for r in a.records[:1000]] == [r.q_rad for r in b.records[:1000]]
     # at 1 s the link holds 90°: double the load sags it, the L1 loop pulls it back
     sag = min(r.q_rad for r in b.records[1000:]) - math.pi / 2
@@ -102,7 +102,7 @@ def test_a_load_change_over_can_is_the_sims_bit_for_bit() -> None:
                       overrides=(("scenario.duration_s", 0.8),))
     r = run_case(case, "safety-load-can")
     assert r.ok
-    assert repr(r.records) == repr(simulate(case_config(case)).records)
+    assert r.digest == simulate(case_config(case)).digest
 
 
 def test_the_config_carries_the_plan_parsed_once() -> None:

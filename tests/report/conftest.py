@@ -14,6 +14,7 @@ from helpers import config
 
 from sea_hil.cli.output import to_json
 from sea_hil.config import Config
+from sea_hil.cycle import CycleRecord
 from sea_hil.runtime.controller import RunResult
 from sea_hil.runtime.emulator import PlantEmulator
 from sea_hil.runtime.session import open_recorder, run_in_process, run_summary
@@ -25,6 +26,7 @@ _channels = itertools.count()
 class LoggedRun:
     path: Path
     result: RunResult
+    records: list[CycleRecord]  # every cycle's record (collected for the tests)
     summary: dict[str, Any]  # what `run --json` prints for it (through to_json, as JSON)
 
 
@@ -32,15 +34,16 @@ def logged_run(
     path: Path, cfg: Config, on_emulator: Callable[[PlantEmulator], None] | None = None
 ) -> LoggedRun:
     """A lockstep run over the CAN stack, logged as `sea-hil run --out path` logs it."""
-    sink = open_recorder(path, cfg, ["sea-hil", "run", "--out", str(path)], None)
+    sink = open_recorder(path, cfg, ["sea-hil", "run", "--out", str(path)], None, block=True)
+    records: list[CycleRecord] = []
     try:
         res, _ = run_in_process(cfg, f"report-test-{next(_channels)}", recorder=sink,
-                                on_emulator=on_emulator)
+                                on_emulator=on_emulator, on_cycle=records.append)
     finally:
         sink.close()
     m = run_summary(res)
     m["log"] = str(path)  # as cmd_run adds it
-    return LoggedRun(path, res, json.loads(to_json(m)))
+    return LoggedRun(path, res, records, json.loads(to_json(m)))
 
 
 @pytest.fixture(scope="module")

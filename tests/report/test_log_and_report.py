@@ -29,7 +29,7 @@ from .conftest import LoggedRun
 
 def test_one_state_message_per_cycle(l1_run: LoggedRun) -> None:
     log = load_run(l1_run.path)
-    assert len(log.states) == len(l1_run.result.records) == 2000
+    assert len(log.states) == len(l1_run.records) == 2000
     assert [s["cycle"] for s in log.states] == list(range(2000))
     assert [s["t_ns"] for s in log.states] == [k * 1_000_000 for k in range(2000)]
     assert list(log.states[0]) == [f.name for f in STATE_FIELDS]
@@ -48,7 +48,7 @@ def test_report_json_equals_the_runs_own_json(
 def test_logged_floats_round_trip_bit_for_bit(l1_run: LoggedRun) -> None:
     """JSON carries every double exactly (repr), which is what makes replay bit-exact."""
     log = load_run(l1_run.path)
-    for rec, s in zip(l1_run.result.records, log.states, strict=True):
+    for rec, s in zip(l1_run.records, log.states, strict=True):
         for name in ("q_rad", "theta_rad", "q_d_rad", "torque_request_nm", "torque_cmd_nm",
                      "current_cmd_permille", "sigma1"):
             assert struct.pack("<d", getattr(rec, name)) == struct.pack("<d", s[name]), name

@@ -8,7 +8,7 @@ from collections.abc import Callable, Iterator
 
 import can
 import pytest
-from helpers import config
+from helpers import config, keep_records
 
 from drivers.cia402 import DriveState
 from sea_hil.errors import BusError
@@ -96,7 +96,7 @@ def test_a_send_that_fails_once_is_retried_and_the_run_is_unchanged(pair) -> Non
     assert res.exit_reason == "completed"
     # a SYNC and an RPDO per cycle, but cycle 0 uses bring-up's SYNC (heartbeats come on top)
     assert res.bus.send_errors == 0 and res.bus.send_retries >= 2 * 500 - 1
-    assert repr(res.records) == repr(simulate(cfg).records)
+    assert res.tally.digest == simulate(cfg).digest
     assert emu.drive.state is DriveState.SWITCH_ON_DISABLED
 
 
@@ -119,13 +119,14 @@ def test_any_exception_in_the_receive_path_latches_bus_error(pair, exc: Exceptio
 
     node, emu, _ = pair(cfg, fail_recv=recv_fails)
     state["node"] = node
+    records = keep_records(node)
     res = node.execute()  # does not raise
     assert res.exit_reason == "fault"
     assert res.fault is not None and res.fault.reason is TripReason.BUS_ERROR
     assert type(exc).__name__ in res.fault.detail
-    tripped = next(r.cycle for r in res.records if r.safe.quick_stop)
+    tripped = next(r.cycle for r in records if r.safe.quick_stop)
     assert tripped == 300
-    assert all(r.safe.current_permille == 0.0 for r in res.records[tripped:])
+    assert all(r.safe.current_permille == 0.0 for r in records[tripped:])
     assert emu.drive.state is not DriveState.OPERATION_ENABLED  # quick stop, then disabled
 
 

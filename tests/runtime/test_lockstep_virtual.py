@@ -6,7 +6,7 @@ from collections.abc import Callable
 
 import can
 import pytest
-from helpers import config
+from helpers import config, keep_records
 
 from drivers.cia301.error_codes import ErrorCode
 from drivers.cia301.nmt import NmtState
@@ -30,13 +30,16 @@ def test_can_run_reproduces_sim_bit_for_bit(
 ) -> None:
     cfg = config(**{"controller.kind": kind, "plant.load_kg": load_kg, "scenario.duration_s": 1.0})
     pair = make_pair(cfg)
+    records = keep_records(pair.node)
     res = pair.node.execute()
-    expected = simulate(cfg).records
+    expected = simulate(cfg)
     assert res.exit_reason == "completed" and res.fault is None
-    assert len(res.records) == len(expected) == 1000
-    # every observation, estimate and command, bit for bit (repr: exact floats, NaN == NaN)
-    assert repr(res.records) == repr(expected)
-    assert_current_within_limit(res.records, cfg.safety.current_limit_permille)
+    assert res.cycles == expected.cycles == len(records) == 1000
+    # every observation, estimate and command, bit for bit (a digest of each record's repr:
+    # exact floats, NaN == NaN)
+    assert res.tally.digest is not None and res.tally.digest == expected.digest
+    assert res.tally.metrics.result() == expected.metrics() | {"peak_contact_torque_nm": None}
+    assert_current_within_limit(records, cfg.safety.current_limit_permille)
     # brought down: zero torque, disabled, NMT stopped
     assert pair.emu.drive.state is DriveState.SWITCH_ON_DISABLED
     assert pair.emu.drive.nmt_state is NmtState.STOPPED
@@ -54,15 +57,16 @@ def test_emulator_lost_latches_stale_feedback_within_three_cycles(
             emu.pump()
 
     pair = make_pair(cfg, idle=pump_until_dead)
+    records = keep_records(pair.node)
     res = pair.node.execute()
     assert res.exit_reason == "fault"
     assert res.fault is not None and res.fault.reason is TripReason.STALE_FEEDBACK
-    stale = [r.cycle for r in res.records if not r.fresh]
+    stale = [r.cycle for r in records if not r.fresh]
     first_stale = stale[0]
-    tripped = next(r.cycle for r in res.records if r.safe.quick_stop)
+    tripped = next(r.cycle for r in records if r.safe.quick_stop)
     assert tripped - first_stale <= 2  # latched on the third stale cycle
-    assert all(r.safe.current_permille == 0.0 for r in res.records if r.cycle >= tripped)
-    assert_current_within_limit(res.records, cfg.safety.current_limit_permille)
+    assert all(r.safe.current_permille == 0.0 for r in records if r.cycle >= tripped)
+    assert_current_within_limit(records, cfg.safety.current_limit_permille)
 
 
 def test_injected_drive_fault_latches_with_its_name(
@@ -76,11 +80,12 @@ def test_injected_drive_fault_latches_with_its_name(
 
     pair = make_pair(cfg)
     pair.emu.on_sync = inject
+    records = keep_records(pair.node)
     res = pair.node.execute()
     assert res.exit_reason == "fault"
     assert res.fault is not None and res.fault.reason is TripReason.DRIVE_FAULT
     assert "over current" in res.fault.detail.lower()
-    assert_current_within_limit(res.records, cfg.safety.current_limit_permille)
+    assert_current_within_limit(records, cfg.safety.current_limit_permille)
 
 
 def test_operator_stop_brings_the_drive_down(make_pair: Callable[..., InProcessPair]) -> None:
@@ -92,14 +97,14 @@ def test_operator_stop_brings_the_drive_down(make_pair: Callable[..., InProcessP
 
     def stop_half_way(emu: PlantEmulator) -> None:
         if emu.stats.syncs == 500:
-            at_request.append(len(node.result.records))
+            at_request.append(node.result.cycles)
             node.request_stop("SIGINT")
 
     pair.emu.on_sync = stop_half_way
     res = node.execute()
     assert res.exit_reason == "interrupted"
     # the loop ends after the cycle under way when the stop was asked for
-    assert at_request and 0 <= len(res.records) - at_request[0] <= 1
+    assert at_request and 0 <= res.cycles - at_request[0] <= 1
     assert pair.emu.drive.state is DriveState.SWITCH_ON_DISABLED
     assert pair.emu.drive.nmt_state is NmtState.STOPPED
 

@@ -8,11 +8,10 @@ from functools import cache
 from pathlib import Path
 
 import pytest
-from helpers import config
+from helpers import Trace, config, traced_sim
 
 from sea_hil.cycle import collision_events
 from sea_hil.safety.collision import ContactState
-from sea_hil.sim import SimResult, simulate
 from tools.fault_matrix import MatrixCase, case_config, run_case
 
 from .conftest import (
@@ -28,8 +27,8 @@ CONTACT_CURRENT = 300.0  # collision.contact_current_permille (default)
 
 
 @cache
-def wall_run(kind: str, stiffness: float, reaction: bool = True) -> SimResult:
-    return simulate(wall_config(kind, stiffness, **{"collision.enabled": reaction}))
+def wall_run(kind: str, stiffness: float, reaction: bool = True) -> Trace:
+    return traced_sim(wall_config(kind, stiffness, **{"collision.enabled": reaction}))
 
 
 def impact_bound_nm(res: SimResult, stiffness: float) -> float:
@@ -100,7 +99,7 @@ def test_bare_l1rrc_without_limits_goes_unstable_against_a_stiff_wall() -> None:
         "safety.i2t_continuous_permille": 1e6,
         "safety.i2t_derated_permille": 1e6,
     }
-    res = simulate(wall_config("l1rrc", 5000.0, duration_s=2.0, **loose))
+    res = traced_sim(wall_config("l1rrc", 5000.0, duration_s=2.0, **loose))
     assert max(res.contact_torque_nm) > 5 * max(wall_run("l1rrc", 5000.0).contact_torque_nm)
 
 
@@ -117,18 +116,19 @@ def test_wall_over_can_equals_sim_and_logs_the_collision(
     path = tmp_path / "wall.mcap"
     r = run_case(case, f"safety-wall-{stiffness:g}", str(path))
     assert r.ok and r.exit_reason == "completed" and r.collisions >= 1
-    expected = simulate(case_config(case))
-    assert repr(r.records) == repr(expected.records)
-    n = len(r.records)
+    expected = traced_sim(case_config(case))
+    assert r.digest is not None and r.digest == expected.result.digest
+    n = r.cycles
     assert r.contact_torque_nm[:n] == pytest.approx(expected.contact_torque_nm, abs=0.0)
     assert r.log_cycles_continuous
     assert r.log_events is not None and any(e.startswith("collision at") for e in r.log_events)
-    assert any(e.startswith("collision at") for e in r.events)
+    assert any(e["kind"] == "collision" and e["text"].startswith("collision at")
+               for e in r.events)
     assert r.peak_current_permille <= r.current_limit_permille
 
 
 def test_reaction_stop_latches_a_collision_fault() -> None:
-    res = simulate(wall_config("l1rrc", 5000.0, duration_s=1.0, **{"collision.reaction": "stop"}))
+    res = traced_sim(wall_config("l1rrc", 5000.0, duration_s=1.0, **{"collision.reaction": "stop"}))
     f = res.metrics()["faults"]
     assert f and f[0]["reason"] == "collision" and "σ̂22" in f[0]["detail"]
     k = f[0]["cycle"]
@@ -146,7 +146,7 @@ def test_rrc_detects_with_the_momentum_residual() -> None:
 def test_a_static_push_is_detected_before_it_is_large() -> None:
     """q_d just beyond a stiff wall: the L1 integral would press ever harder; the monitor
     catches the static push at about threshold / (1 − (1 − 1/ρ_max)) = 22.5 N·m."""
-    res = simulate(config(**{
+    res = traced_sim(config(**{
         "plant.wall.position_deg": 45.0, "plant.wall.stiffness_nm_per_rad": 5000.0,
         "scenario.target_deg": 46.0, "scenario.duration_s": 3.0,
     }))
@@ -177,7 +177,7 @@ def test_free_motion_is_never_a_collision(
     kind: str, load_kg: float, scenario: dict[str, object]
 ) -> None:
     """±50 % load mismatch, hard steps and fast sines: no contact is ever declared."""
-    res = simulate(config(**{
+    res = traced_sim(config(**{
         "controller.kind": kind, "plant.load_kg": load_kg, "scenario.duration_s": 1.5,
         **scenario,
     }))
@@ -185,8 +185,8 @@ def test_free_motion_is_never_a_collision(
 
 
 def test_disabled_monitor_changes_nothing_in_free_motion() -> None:
-    on = simulate(config(**{"scenario.duration_s": 1.0}))
-    off = simulate(config(**{"scenario.duration_s": 1.0, "collision.enabled": False}))
+    on = traced_sim(config(**{"scenario.duration_s": 1.0}))
+    off = traced_sim(config(**{"scenario.duration_s": 1.0, "collision.enabled": False}))
     assert [r.safe.current_permille for r in on.records] == [
         r.safe.current_permille for r in off.records
     ]
