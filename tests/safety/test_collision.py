@@ -31,7 +31,7 @@ def wall_run(kind: str, stiffness: float, reaction: bool = True) -> Trace:
     return traced_sim(wall_config(kind, stiffness, **{"collision.enabled": reaction}))
 
 
-def impact_bound_nm(res: SimResult, stiffness: float) -> float:
+def impact_bound_nm(res: Trace, stiffness: float) -> float:
     """Peak wall torque an impact can reach, N·m, from energy: ½K_e·x² ≤ ½J_a·v² + F·x.
 
     v is the link's fastest speed up to the first contact, F bounds the other link torques

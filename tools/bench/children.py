@@ -14,10 +14,12 @@ from dataclasses import dataclass, field
 from typing import Any
 
 from sea_hil.config import Config, load_config, override
+from sea_hil.cycle import CycleRecord
 from sea_hil.runtime.bus import open_bus, parse_bus
 from sea_hil.runtime.clock import LockstepClocks, RealTimeClock, RealTimeClocks, try_realtime
 from sea_hil.runtime.controller import ControllerNode, RunOptions
 from sea_hil.sim import simulate
+from sea_hil.summary.timing import TimingStats
 from tools.bench.common import ENTRY, PYTHON, percentile, stats
 
 
@@ -76,9 +78,29 @@ def child_lockstep(p: dict[str, Any]) -> dict[str, Any]:
         res = ControllerNode(cfg, bus, clocks).execute()
     finally:
         bus.shutdown()
-    same = repr(res.records) == repr(simulate(cfg).records)
-    return {"exit": res.exit_reason, "cycles": len(res.records), "loop_s": res.wall_s,
+    same = res.tally.digest == simulate(cfg).digest
+    return {"exit": res.exit_reason, "cycles": res.cycles, "loop_s": res.wall_s,
             "bit_identical": same}  # fmt: skip
+
+
+@dataclass
+class KeptTiming(TimingStats):
+    """TimingStats that also keeps every figure (the benchmark's exact percentiles; the
+    stack keeps histograms only)."""
+
+    kept: dict[str, list[float]] = field(
+        default_factory=lambda: {"period_error_us": [], "compute_us": [], "latency_us": [],
+                                 "late_us": []})  # fmt: skip
+
+    def add(self, period_error_us: float, compute_us: float, latency_us: float | None,
+            missed: bool, late_us: float | None = None) -> None:  # fmt: skip
+        super().add(period_error_us, compute_us, latency_us, missed, late_us)
+        self.kept["period_error_us"].append(period_error_us)
+        self.kept["compute_us"].append(compute_us)
+        if latency_us is not None:
+            self.kept["latency_us"].append(latency_us)
+        if late_us is not None:
+            self.kept["late_us"].append(late_us)
 
 
 def child_realtime(p: dict[str, Any]) -> dict[str, Any]:
@@ -98,26 +120,34 @@ def child_realtime(p: dict[str, Any]) -> dict[str, Any]:
     gc.callbacks.append(pauses)
     bus = open_bus(parse_bus("udp_multicast"))
     try:
-        node = ControllerNode(cfg, bus, clocks, RunOptions(feedback_budget_ns=budget_ns))
+        stale = [0]
+
+        def count_stale(rec: CycleRecord) -> None:
+            stale[0] += not rec.fresh
+
+        node = ControllerNode(cfg, bus, clocks, RunOptions(feedback_budget_ns=budget_ns,
+                                                           on_cycle=count_stale))
+        timing = KeptTiming(tolerance_us=node.result.timing.tolerance_us)
+        node.result.timing = timing
         cpu0 = time.process_time()
         res = node.execute()
         cpu_s = time.process_time() - cpu0
     finally:
         bus.shutdown()
-    t = res.timing
+    t, kept = timing, timing.kept
     # per cycle, how late its work ended (µs after its deadline): wake-up error + SYNC to
     # the end of its work (feedback wait, compute, RPDO)
-    late = t.late_us
+    late = kept["late_us"]
     expected = round(p["seconds"] * 1e9 / period_ns)
-    skipped = expected - len(res.records) if res.exit_reason == "completed" else 0
+    skipped = expected - res.cycles if res.exit_reason == "completed" else 0
     return {
         "exit": res.exit_reason, "fault": None if res.fault is None else res.fault.reason.value,
-        "cycles": len(res.records), "expected": expected,
-        "period_error_us": t.period_error_us, "compute_us": stats(t.compute_us),
-        "latency_us": stats(t.feedback_latency_us), "late_us": stats(late),
+        "cycles": res.cycles, "expected": expected,
+        "period_error_us": kept["period_error_us"], "compute_us": stats(kept["compute_us"]),
+        "latency_us": stats(kept["latency_us"]), "late_us": stats(late),
         "missed": sum(x > period_ns * 1e-3 for x in late) + skipped,
         "missed_stack": t.missed_deadlines, "tolerance_us": t.tolerance_us,
-        "stale": sum(not r.fresh for r in res.records),
+        "stale": stale[0],
         "scheduler": res.realtime.scheduler if res.realtime else "",
         "affinity": res.realtime.affinity if res.realtime else "",
         "cpu_s": cpu_s, "wall_s": res.wall_s, "gc": pauses.summary(),

@@ -9,7 +9,8 @@ import time
 from typing import Any
 
 from sea_hil import build
-from sea_hil.config import load_config, override
+from sea_hil.config import Config, load_config, override
+from sea_hil.cycle import CycleRecord
 from sea_hil.runtime.clock import RealTimeClock, try_realtime
 from sea_hil.safety.guard import Health
 from sea_hil.signals import Observation
@@ -17,15 +18,22 @@ from sea_hil.sim import simulate
 from tools.bench.common import med, percentile
 
 
+def records_of(cfg: Config) -> list[CycleRecord]:
+    """Every record of a sim of ``cfg`` (the benchmarks replay them)."""
+    records: list[CycleRecord] = []
+    simulate(cfg, records.append)
+    return records
+
+
 def bench_controller(cycles: int, repeats: int) -> dict[str, dict[str, Any]]:
     """Per variant: median and p99 of the step time in µs, per repeat and overall (median)."""
 
     base = load_config(None)
-    trace = simulate(override(base, "bench", **{"scenario.duration_s": cycles / 1000}))
+    trace = records_of(override(base, "bench", **{"scenario.duration_s": cycles / 1000}))
     obs = [
         Observation(r.t_ns, r.q_rad, r.theta_rad, r.q_d_rad, r.current_meas_permille,
                     r.safe.torque_nm)
-        for r in trace.records
+        for r in trace
     ]  # fmt: skip
     kinds = {"RRC": "rrc", "L1-RRC": "l1rrc", "L1-RRC-GC": "l1rrc-gc"}
     healthy = Health()
@@ -73,7 +81,7 @@ def bench_sim(duration_s: float, repeats: int) -> dict[str, Any]:
             rtf.append(duration_s / (time.perf_counter() - t0))
         n = round(duration_s / cfg.controller.period_s)
         # breakdown: the plant alone, and the control cycle alone, on the same run's data
-        trace = simulate(cfg).records
+        trace = records_of(cfg)
         model = build.make_model(cfg)
         t0 = time.perf_counter_ns()
         for r in trace:
@@ -95,7 +103,7 @@ def bench_hot_vs_paced(cycles: int) -> dict[str, float]:
     Pinned with SCHED_FIFO where permitted, like the controller loop."""
 
     cfg = override(load_config(None), "bench", **{"scenario.duration_s": cycles / 1000})
-    trace = simulate(cfg).records
+    trace = records_of(cfg)
     out: dict[str, float] = {}
     saved = os.sched_getaffinity(0), os.sched_getscheduler(0)
     try_realtime()

@@ -10,8 +10,8 @@ from typing import Any
 from sea_hil.config import load_config, override
 from sea_hil.record import CanFrame, NullRecorder, Recorder, RecordSink, add_sea_channels
 from sea_hil.record.cyclelog import TimingRecord
-from sea_hil.sim import simulate
 from tools.bench.common import stats
+from tools.bench.cycle import records_of
 
 
 def bench_recorder(seconds: float) -> dict[str, Any]:
@@ -20,7 +20,7 @@ def bench_recorder(seconds: float) -> dict[str, Any]:
 
     period_ns = 1_000_000
     cycles = int(seconds * 1000)
-    trace = simulate(override(load_config(None), "bench", **{"scenario.duration_s": 3.0})).records
+    trace = records_of(override(load_config(None), "bench", **{"scenario.duration_s": 3.0}))
 
     def loop(recorder: RecordSink) -> dict[str, list[float]]:
         ch = add_sea_channels(recorder)

@@ -83,7 +83,7 @@ def bench_lockstep_in_process(seconds: float, repeats: int) -> float:
     cps = []
     for i in range(repeats):
         res, _ = run_in_process(cfg, f"bench-{os.getpid()}-{i}")
-        cps.append(len(res.records) / res.wall_s)
+        cps.append(res.cycles / res.wall_s)
     return med(cps)
 
 
