@@ -48,7 +48,8 @@ class Quantiles:
     """Nearest-rank percentiles of a stream of µs values, in bounded memory (a histogram).
 
     ``percentile(p)`` is the representative value of the bin holding the nearest-rank
-    sample, clamped to [min, max]: within the resolution above of the exact percentile.
+    sample, clamped to [min, max]: within the resolution above of the exact percentile
+    (exact for the smallest and the largest sample).
     """
 
     __slots__ = ("_bins", "count", "max", "min")
@@ -73,6 +74,10 @@ class Quantiles:
         if not self.count or self.min is None or self.max is None:
             return None
         rank = min(self.count - 1, max(0, round(p / 100.0 * self.count + 0.5) - 1))
+        if rank == self.count - 1:
+            return self.max  # the largest sample: exact
+        if rank == 0:
+            return self.min
         seen = 0
         for k in sorted(self._bins):
             seen += self._bins[k]
