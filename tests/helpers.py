@@ -49,6 +49,10 @@ class Trace:
     contact_torque_nm: list[float] = field(default_factory=list)  # true wall torque per cycle
     true_dq_rad_s: list[float] = field(default_factory=list)
 
+    @property
+    def config(self) -> Config:
+        return self.result.config
+
     def metrics(self) -> dict[str, Any]:
         return self.result.metrics()
 

@@ -37,6 +37,8 @@ The parts live in ``tools/bench/``: ``cycle`` (1, 2, hot vs paced), ``pdo`` (3),
 (4), ``twoproc`` (5–7 and the wake-up cost, in a network namespace from ``netns``),
 ``children`` (what runs in a child process), ``profiles``, ``machine``, ``report``.
 
+Peak memory of long runs is measured apart: ``python -m tools.bench.memory``.
+
 Not part of the tests. The hand-written analysis at the end of BENCHMARKS.md (from the line
 ``<!-- analysis -->``) is kept when the file is rewritten.
 """

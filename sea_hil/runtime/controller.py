@@ -368,9 +368,10 @@ class ControllerNode:
         """bring_up, run, and always bring_down."""
         realtime = self.clocks.realtime
         if realtime:
-            # A full garbage collection of the growing record list stalled the loop for
-            # 120–250 ms (BENCHMARKS.md): collect and freeze now, before the drive is
-            # enabled, and collect nothing until the run is over (its garbage is bounded).
+            # A full garbage collection stalled the loop for 120–250 ms (BENCHMARKS.md,
+            # when every record was kept): collect and freeze now, before the drive is
+            # enabled, and collect nothing until the run is over (a run keeps nothing per
+            # cycle, so its garbage is reference-counted away and memory stays bounded).
             gc.collect()
             gc.freeze()
             gc.disable()
