@@ -81,6 +81,16 @@ class StepSpec:
     is_step: bool = True  # False for sine/file references: only tracking metrics
 
 
+class _Node:
+    """A split of ``PairwiseSum``'s tree: the right half's size, the left half's sum once done."""
+
+    __slots__ = ("left", "right_size")
+
+    def __init__(self, right_size: int) -> None:
+        self.right_size = right_size
+        self.left: float | None = None
+
+
 class PairwiseSum:
     """numpy's pairwise summation (``np.add.reduce`` of a contiguous float64 array), online.
 
@@ -100,14 +110,14 @@ class PairwiseSum:
         self._done = 0.0  # sum of the completed trees
         self._count = 0  # values in the current tree
         self._completed = 0  # trees of ``planned`` values done
-        self._stack: list[list[float | int | None]] = []  # [size, left size, left sum]
+        self._stack: list[_Node] = []  # the path from the root to the current block
         self._descend(self._planned)
 
     def _descend(self, size: int) -> None:
         while size > 128:
             half = size // 2
             half -= half % 8
-            self._stack.append([size, half, None])
+            self._stack.append(_Node(size - half))
             size = half
         self._leaf, self._i = size, 0
         self._lanes = [0.0] * 8
@@ -152,11 +162,11 @@ class PairwiseSum:
         """A block is complete: fold it into the tree and start the next block."""
         while self._stack:
             top = self._stack[-1]
-            if top[2] is None:
-                top[2] = value
-                self._descend(int(top[0] or 0) - int(top[1] or 0))  # the right half
+            if top.left is None:
+                top.left = value
+                self._descend(top.right_size)
                 return
-            value = float(top[2]) + value
+            value = top.left + value
             self._stack.pop()
         self._done = value if self._completed == 0 else self._done + value
         self._completed += 1
@@ -168,9 +178,9 @@ class PairwiseSum:
         if self._count == 0:
             return self._done
         value = self._leaf_value()
-        for _size, _half, left in reversed(self._stack):
-            if left is not None:
-                value = float(left) + value
+        for node in reversed(self._stack):
+            if node.left is not None:
+                value = node.left + value
         return value if self._completed == 0 else self._done + value
 
 
