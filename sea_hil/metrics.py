@@ -192,17 +192,20 @@ class StepMetrics:
     """Online ``step_metrics``: static error, RMS tracking error, overshoot, rise, t50 and
     settling, from one sample at a time, in bounded memory (the last ``window_s`` only).
 
-    Each figure equals the array computation of the whole run bit for bit (the definitions
-    are below; ``tests/test_metrics_online.py`` keeps the array version as the reference).
-    Times are measured from ``spec.step_time_s`` (t = 0 of the metrics: a parameter).
-    ``planned`` is the number of samples the run plans (the RMS sum's tree, ``PairwiseSum``).
+    Definitions (y = (q − q_start)/span from the step on; times from ``spec.step_time_s``,
+    the metrics' t = 0, a parameter): static error = mean(q − q_target) (tracking runs:
+    q − q_d) over the samples with t ≥ t_last − ``window_s``; RMS = √mean((q − q_d)²) over
+    all; overshoot = max(0, max y − 1); t10/t50/t90 = the first sample with y ≥ level, rise
+    = t90 − t10; settling = the first sample after the last one outside |y − 1| ≤ 2 % (None:
+    the last is outside; 0: none ever was). Each equals the whole-run array computation bit
+    for bit (``tests/test_metrics_online.py`` keeps it as the reference). ``planned`` is the
+    number of samples the run plans (the RMS sum's tree, ``PairwiseSum``).
     """
 
     def __init__(self, spec: StepSpec, planned: int, *, window_s: float = 0.2) -> None:
         self.spec = spec
         self.window_s = window_s
         self._window: deque[tuple[float, float]] = deque()  # (t, static error sample), rad
-        self._t_last = -math.inf
         self._sq = PairwiseSum(planned)
         self.count = 0
         span = spec.target_rad - spec.start_rad
@@ -221,7 +224,6 @@ class StepMetrics:
         self.count += 1
         e = q_rad - q_d_rad
         self._sq.add(e * e)
-        self._t_last = t_s
         self._window.append((t_s, q_rad - spec.target_rad if spec.is_step else e))
         edge = t_s - self.window_s + 1e-12
         while self._window[0][0] < edge:
