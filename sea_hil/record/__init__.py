@@ -1,10 +1,14 @@
 """MCAP logging of runs: a non-blocking recorder, the channel schemas, and a reader.
 
-- ``recorder``: ``Recorder`` (background writer thread, bounded queue, counted drops),
+- ``recorder``: ``Recorder`` (background writer thread, bounded queue, counted drops; or
+  ``block=True`` for offline runs),
   ``NullRecorder``, ``ChannelSpec``, ``Channel``, ``RecorderStats``.
 - ``schemas``: the standard channels (``/sea/state``, ``/sea/timing``, ``/can/frames``,
   ``/sea/events`` as ``foxglove.Log``, ``/joint_states`` as ``foxglove.JointStates``), their
   JSON Schemas, encoders and payload types; ``STATE_FIELDS`` names the per-cycle record.
+- ``events``: the event schema (``Event``, ``EventKind``, ``sea_hil.event/1``) of
+  ``/sea/events`` and of the ``events`` list in every ``--json``.
+- ``cyclelog``: ``CycleLogger``, a run's per-cycle logging (offline and over CAN).
 - ``metadata``: names of the standard metadata records and ``run_metadata()``.
 - ``reader``: ``LogReader`` and ``read_messages``, with recovery of truncated files.
 
