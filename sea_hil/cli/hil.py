@@ -163,7 +163,8 @@ def cmd_run(args: argparse.Namespace) -> int:
     with ExitStack() as cleanup:  # on every path: close the log, then the bus
         bus = open_bus(spec)
         cleanup.callback(bus.shutdown)
-        sink = open_recorder(path, cfg, sys.argv, spec, args.config or ())  # --out exists: exit 2
+        # --out exists: exit 2; lockstep waits for the recorder (nothing dropped), real time never
+        sink = open_recorder(path, cfg, sys.argv, spec, args.config or (), block=args.lockstep)
         cleanup.callback(sink.close)
         clocks = clocks_for(round(cfg.controller.period_s * 1e9), lockstep=args.lockstep)
         node = controller_node(cfg, bus, clocks, RunOptions(

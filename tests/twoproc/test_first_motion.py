@@ -69,5 +69,5 @@ def test_reference_beyond_a_soft_limit_is_clamped(backend: Backend, tmp_path: Pa
     assert done.returncode == 0, done.stdout + done.stderr
     run = load_run(log)
     assert max(s["q_d_rad"] for s in run.states) == math.radians(130.0)
-    texts = [e.message for e in run.events if "soft limit" in e.message]
+    texts = [e.text for e in run.events if "soft limit" in e.text]
     assert texts == ["reference beyond a soft limit: q_d clamped to 130.00°"]
