@@ -14,6 +14,10 @@ import pytest
 
 from .conftest import IN_VM, SEA_HIL, SLOW, Backend, write_config
 
+# The host tiers run these on udp_multicast; under TCG their multi-second runs (and, for
+# --no-rt, real time) would take minutes each and add nothing to the VM core set.
+pytestmark = pytest.mark.vm_heavy
+
 CAN_VARS = ("CAN_INTERFACE", "CAN_CHANNEL", "CAN_BITRATE", "CAN_CONFIG")
 
 

@@ -10,6 +10,7 @@ import math
 from pathlib import Path
 
 import numpy as np
+import pytest
 
 from sea_hil.approach import hold_bound_rad
 from sea_hil.config import load_config, override
@@ -17,6 +18,10 @@ from sea_hil.report.log import load_run
 from sea_hil.sim import simulate
 
 from .conftest import IN_VM, Backend, write_config
+
+# The host tiers run these on udp_multicast; under TCG their multi-second runs (and, for
+# --no-rt, real time) would take minutes each and add nothing to the VM core set.
+pytestmark = pytest.mark.vm_heavy
 
 DURATION_S = 0.5 if IN_VM else 1.0
 SPEED_DPS, ACCEL_DPS2, DWELL_S = 45.0, 90.0, 0.3
