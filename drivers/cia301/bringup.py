@@ -1,7 +1,9 @@
 """Bring-up building blocks: configuration as a list of SDO steps, run over a blocking client.
 
 The steps are plain values (:class:`SdoWrite`, :class:`SdoExpect`) derived from the EDS, so a
-configuration can be printed, byte-tested and run against any CiA 301 server.
+configuration can be printed, byte-tested and run against any CiA 301 server. Every write is
+read back (``SdoWrite.verify``); an ``optional`` step is skipped on a node that lacks the
+object.
 """
 
 from __future__ import annotations
@@ -37,12 +39,14 @@ class SdoAccess(Protocol):
 
 @dataclass(frozen=True, slots=True)
 class SdoWrite:
-    """Write ``value`` to ``index:subindex``."""
+    """Write ``value`` to ``index:subindex``, then (``verify``) read it back and require it."""
 
     index: int
     subindex: int
     value: Value
     note: str = ""
+    verify: bool = True
+    optional: bool = False  # a node without the object skips the step
 
 
 @dataclass(frozen=True, slots=True)
@@ -53,6 +57,11 @@ class SdoExpect:
     subindex: int
     expected: Value
     note: str = ""
+    optional: bool = False  # a node without the object skips the step
+
+
+#: Abort codes by which a node says it lacks an object (an ``optional`` step is skipped).
+ABSENT_CODES = frozenset({AbortCode.NO_OBJECT, AbortCode.NO_SUBINDEX})
 
 
 SdoStep = SdoWrite | SdoExpect
@@ -117,15 +126,36 @@ def run_steps(sdo: SdoAccess, steps: tuple[SdoStep, ...]) -> None:
     read-back differs, ``NodeTimeout`` if it does not answer, ``BusIoError`` on bus failure.
     """
     for step in steps:
-        if isinstance(step, SdoWrite):
-            sdo.write(step.index, step.subindex, step.value)
-            continue
-        value = sdo.read(step.index, step.subindex)
-        if value != step.expected:
-            raise NodeError(
-                f"node {sdo.node_id}: 0x{step.index:04X}:{step.subindex:02X} reads {value!r}, "
-                f"expected {step.expected!r} ({step.note})"
-            )
+        try:
+            if isinstance(step, SdoWrite):
+                sdo.write(step.index, step.subindex, step.value)
+                if step.verify:
+                    _expect(sdo, step.index, step.subindex, step.value, f"read-back, {step.note}")
+            else:
+                _expect(sdo, step.index, step.subindex, step.expected, step.note)
+        except SdoAborted as exc:
+            if not (step.optional and exc.code in ABSENT_CODES):
+                raise
+
+
+def _expect(sdo: SdoAccess, index: int, subindex: int, expected: Value, note: str) -> None:
+    value = sdo.read(index, subindex)
+    if value != expected:
+        raise NodeError(
+            f"node {sdo.node_id}: 0x{index:04X}:{subindex:02X} reads {value!r}, "
+            f"expected {expected!r} ({note})"
+        )
+
+
+def read_optional_int(sdo: SdoAccess, index: int, subindex: int = 0) -> int | None:
+    """An integer object, or None if the node lacks it (``ABSENT_CODES``) or it is no integer."""
+    try:
+        value = sdo.read(index, subindex)
+    except SdoAborted as exc:
+        if exc.code in ABSENT_CODES:
+            return None
+        raise
+    return value if isinstance(value, int) else None
 
 
 def _optional_int(sdo: SdoAccess, index: int, subindex: int) -> int | None:

@@ -1,10 +1,14 @@
 """Bring-up of the drive over SDO (pre-operational, before the 1 kHz loop; may block).
 
-Sequence: identity (0x1000 must say CiA 402), PDO mapping of RPDO1/TPDO1/TPDO2 from the EDS,
-mode of operation 0x6060 = 10 checked in 0x6061, max current 0x6073, heartbeat producer
-0x1017 and consumer 0x1016 (the drive watches the controller), abort-connection option
-0x6007, and a check of the encoder resolution 0x608F if the drive has it. Then the caller
-starts the node with ``send_nmt(bus, NmtCommand.START, node_id)``.
+Sequence: identity (0x1000 must say CiA 402; 0x1018 checked against the expected identity,
+if one is configured), PDO mapping of RPDO1/TPDO1/TPDO2 from the EDS, mode of operation
+0x6060 = 10 checked in 0x6061, max current 0x6073, heartbeat producer 0x1017 and consumer
+0x1016 (the drive watches the controller), abort-connection option 0x6007; then the device
+objects (:func:`drive_object_steps`: SYNC COB-ID 0x1005, cycle period 0x1006, interpolation
+period 0x60C2, quick-stop option 0x605A, max torque 0x6072), and the scale checks: rated
+current/torque 0x6075/0x6076 against the torque constant, encoder resolution 0x608F against
+the configured increments, where the drive has them. Every write is read back. Then the
+caller starts the node with ``send_nmt(bus, NmtCommand.START, node_id)``.
 """
 
 from __future__ import annotations
@@ -20,8 +24,11 @@ from drivers.cia301.bringup import (
     heartbeat_steps,
     pdo_mapping_steps,
     read_identity,
+    read_optional_int,
     run_steps,
 )
+from drivers.cia301.cob_id import FunctionCode
+from drivers.cia301.identity import ExpectedIdentity, check_identity
 from drivers.cia301.sdo_codec import AbortCode, SdoAborted
 from drivers.cia402.objects import (
     DEFAULT_INCREMENTS_PER_REV,
@@ -34,6 +41,7 @@ from drivers.cia402.pdo import RPDO1, TPDO1, TPDO2
 from drivers.errors import NodeError
 
 CONTROLLER_NODE_ID = 0x7F  # heartbeat producer the drive consumes
+RATED_TORQUE_TOLERANCE = 0.01  # relative: 0x6076 is whole mN·m, K_t is given to ~3 digits
 
 
 @dataclass(frozen=True, slots=True)
@@ -46,6 +54,12 @@ class DriveSetup:
     max_current_permille: int = 1000  # 0x6073, ‰ of rated current (limits torque too)
     abort_connection: AbortConnectionOption = AbortConnectionOption.QUICK_STOP  # 0x6007
     increments_per_rev: int = DEFAULT_INCREMENTS_PER_REV  # expected in 0x608F
+    cycle_period_us: int = 1000  # 0x1006 and 0x60C2: the control period, µs
+    quick_stop_option: int = 2  # 0x605A: torque ramp to zero, then SWITCH ON DISABLED
+    max_torque_permille: int | None = None  # 0x6072, ‰ of rated torque; None: = max current
+    expected_identity: ExpectedIdentity | None = None  # 0x1018; None: any device
+    # K_t, N·m per ‰ of rated current: 0x6076 must equal 1000 ‰ × K_t; None: not checked
+    torque_constant_nm_per_permille: float | None = None
 
 
 def drive_configuration(setup: DriveSetup) -> tuple[SdoStep, ...]:
@@ -64,7 +78,37 @@ def drive_configuration(setup: DriveSetup) -> tuple[SdoStep, ...]:
     steps.append(
         SdoWrite(Obj.ABORT_CONNECTION_OPTION, 0, int(setup.abort_connection), "on lost link")
     )
+    steps += drive_object_steps(setup)
     return tuple(steps)
+
+
+def interpolation_period(period_us: int) -> tuple[int, int]:
+    """0x60C2 (value, index) with value·10^index s = ``period_us`` (1 ms → (1, −3)).
+
+    The coarsest index whose value is a whole number of at most 255; raises ``ValueError``
+    for a period that has none (not a whole number of µs up to 255 s).
+    """
+    for index in range(0, -7, -1):
+        unit_us = 10 ** (6 + index)
+        if period_us % unit_us == 0 and 1 <= period_us // unit_us <= 255:
+            return period_us // unit_us, index
+    raise ValueError(f"{period_us} µs is not expressible as 0x60C2 (value ≤ 255, index −6..0)")
+
+
+def drive_object_steps(setup: DriveSetup) -> tuple[SdoStep, ...]:
+    """SYNC and cycle-time objects, stop reaction and torque limit (each optional, read back)."""
+    value, index = interpolation_period(setup.cycle_period_us)
+    max_torque = setup.max_torque_permille
+    if max_torque is None:
+        max_torque = setup.max_current_permille  # 1 ‰ torque = 1 ‰ current
+    return (
+        SdoExpect(Obj.SYNC_COB_ID, 0, int(FunctionCode.SYNC), "SYNC consumer", optional=True),
+        SdoWrite(Obj.CYCLE_PERIOD, 0, setup.cycle_period_us, "cycle period µs", optional=True),
+        SdoWrite(Obj.INTERPOLATION_PERIOD, 1, value, "interpolation period", optional=True),
+        SdoWrite(Obj.INTERPOLATION_PERIOD, 2, index, "interpolation index", optional=True),
+        SdoWrite(Obj.QUICK_STOP_OPTION, 0, setup.quick_stop_option, "quick stop", optional=True),
+        SdoWrite(Obj.MAX_TORQUE, 0, max_torque, "max torque ‰", optional=True),
+    )
 
 
 def configure_drive(sdo: SdoAccess, setup: DriveSetup = DriveSetup()) -> DeviceIdentity:
@@ -74,20 +118,52 @@ def configure_drive(sdo: SdoAccess, setup: DriveSetup = DriveSetup()) -> DeviceI
     read-back or resolution), ``NodeTimeout`` (no answer), ``BusIoError`` (bus failure).
     """
     identity = read_identity(sdo, PROFILE)
+    check_identity(sdo.node_id, identity, setup.expected_identity)
     run_steps(sdo, drive_configuration(setup))
+    check_rated_torque(sdo, setup.torque_constant_nm_per_permille)
+    check_encoder_resolution(sdo, setup.increments_per_rev)
+    return identity
+
+
+def check_rated_torque(sdo: SdoAccess, torque_constant_nm_per_permille: float | None) -> None:
+    """0x6075/0x6076 against K_t: 1000 ‰ current × K_t must be the rated torque (±1 %).
+
+    Raises ``NodeError`` on a mismatch (torque would be mis-scaled); a drive without the
+    objects, or no K_t given, is not checked.
+    """
+    if torque_constant_nm_per_permille is None:
+        return
+    current_ma = read_optional_int(sdo, Obj.RATED_CURRENT)
+    torque_mnm = read_optional_int(sdo, Obj.RATED_TORQUE)
+    if current_ma is None or torque_mnm is None:
+        return
+    expected_mnm = torque_constant_nm_per_permille * 1e6  # N·m/‰ × 1000 ‰ × 1000 mN·m/N·m
+    if current_ma <= 0 or abs(torque_mnm - expected_mnm) > RATED_TORQUE_TOLERANCE * expected_mnm:
+        raise NodeError(
+            f"node {sdo.node_id}: rated torque 0x6076 = {torque_mnm} mN·m at rated current "
+            f"0x6075 = {current_ma} mA, but the torque constant {torque_constant_nm_per_permille:g}"
+            f" N·m/‰ makes {expected_mnm:.0f} mN·m (tolerance "
+            f"{RATED_TORQUE_TOLERANCE:.0%}): torque would be mis-scaled"
+        )
+
+
+def check_encoder_resolution(sdo: SdoAccess, increments_per_rev: int) -> None:
+    """0x608F against the configured increments; raises ``NodeError`` on a mismatch.
+
+    A drive without 0x608F is not checked (the configured resolution is taken as given).
+    """
     try:
         increments = sdo.read(Obj.POSITION_ENCODER_RESOLUTION, 1)
         revolutions = sdo.read(Obj.POSITION_ENCODER_RESOLUTION, 2)
     except SdoAborted as exc:
         if exc.code not in (AbortCode.NO_OBJECT, AbortCode.NO_SUBINDEX):
             raise
-        return identity  # no 0x608F: the setup's resolution is taken as given
+        return
     if not isinstance(increments, int) or not isinstance(revolutions, int) or not revolutions:
         bad = f"{increments!r}/{revolutions!r}"
         raise NodeError(f"node {sdo.node_id}: bad encoder resolution {bad}")
-    if increments != setup.increments_per_rev * revolutions:
+    if increments != increments_per_rev * revolutions:
         raise NodeError(
             f"node {sdo.node_id}: drive reports {increments} increments per {revolutions} rev, "
-            f"host expects {setup.increments_per_rev} per rev"
+            f"host expects {increments_per_rev} per rev"
         )
-    return identity

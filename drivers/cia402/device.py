@@ -6,12 +6,14 @@ torque command back. At each SYNC it first applies the RPDO latched since the pr
 
 - The state machine is evaluated when the controlword changes (RPDO at SYNC, or an SDO write
   of 0x6040, applied at once). A rising edge of bit 7 resets a fault whose cause is gone.
-- Torque handed to the plant: 0x6071 clamped to ±0x6073 (1 ‰ torque = 1 ‰ current) in
-  OPERATION ENABLED with mode 10 and NMT operational; 0 otherwise (a quick stop in torque
-  mode is zero torque: no ramp is modelled).
-- A fault (``inject_fault``) goes through FAULT REACTION ACTIVE (torque 0) to FAULT at the
-  next SYNC or tick. Losing the controller's heartbeat (0x1016) sends EMCY 0x8130 and applies
-  0x6007 (bring-up sets 3 = quick stop).
+- Torque handed to the plant: 0x6071 clamped to ±min(0x6072, 0x6073) (1 ‰ torque = 1 ‰
+  current) in OPERATION ENABLED with mode 10 and NMT operational; 0 otherwise, except while
+  a stop reaction ramps the torque down (:mod:`reactions`: quick stop 0x605A, shutdown
+  0x605B, disable operation 0x605C, halt 0x605D = controlword bit 8, fault reaction 0x605E).
+  During a ramp the target torque is ignored; the state change follows its end.
+- A fault (``inject_fault``) goes through FAULT REACTION ACTIVE to FAULT: at the next SYNC or
+  tick, or at the end of the 0x605E ramp. Losing the controller's heartbeat (0x1016) sends
+  EMCY 0x8130, applies 0x6007 (bring-up sets 3 = quick stop) and then 0x1029:01.
 """
 
 from __future__ import annotations
@@ -30,11 +32,14 @@ from drivers.cia402.objects import (
     MODE_CST,
     SUPPORTED_MODES,
     AbortConnectionOption,
+    ErrorBehaviour,
     Obj,
     load_od,
 )
+from drivers.cia402.reactions import TorqueRamp, ramp_step_permille, ramps
 from drivers.cia402.state_machine import (
     FAULT_RESET_BIT,
+    HALT_BIT,
     QUICK_STOP_ENDS_DISABLED,
     STATE_STATUSWORD,
     TRANSITIONS,
@@ -44,6 +49,13 @@ from drivers.cia402.state_machine import (
     command_of,
 )
 from drivers.scale import PositionScale
+
+#: Transitions whose state change waits for the end of a torque ramp, and their option object.
+DEFERRED_BY_OPTION: dict[int, int] = {
+    5: Obj.DISABLE_OPERATION_OPTION,
+    8: Obj.SHUTDOWN_OPTION,
+}
+DEFERRED_OPTIONS = frozenset(DEFERRED_BY_OPTION.values())
 
 
 class DrivePlant(Protocol):
@@ -67,9 +79,13 @@ class EmulatedDrive(EmulatedNode):
         node_id: int = DEFAULT_NODE_ID,
         *,
         increments_per_rev: int = DEFAULT_INCREMENTS_PER_REV,
+        rated_torque_mnm: int | None = None,
     ) -> None:
         self.plant = plant
         self.scale = PositionScale(increments_per_rev)  # 0x608F, fixed
+        self.rated_torque_mnm = rated_torque_mnm  # 0x6076 after a reset; None: the EDS default
+        self._ramp: TorqueRamp | None = None  # a stop reaction in progress
+        self._halted = False  # controlword bit 8
         self.state = DriveState.SWITCH_ON_DISABLED
         self.applied_torque_permille = 0.0  # last value handed to the plant
         self._last_controlword = 0
@@ -84,8 +100,12 @@ class EmulatedDrive(EmulatedNode):
     def _on_reset(self) -> None:
         self.store.set(Obj.POSITION_ENCODER_RESOLUTION, 1, self.scale.increments_per_rev)
         self.store.set(Obj.POSITION_ENCODER_RESOLUTION, 2, 1)
+        if self.rated_torque_mnm is not None:
+            self.store.set(Obj.RATED_TORQUE, 0, self.rated_torque_mnm)
         self.state = DriveState.SWITCH_ON_DISABLED  # power-on self test is instant (0, 1)
         self._last_controlword = 0
+        self._ramp = None
+        self._halted = False
         self._latched = None
         self._fault_causes.clear()
         self._injected.clear()
@@ -101,7 +121,7 @@ class EmulatedDrive(EmulatedNode):
         self._latched = (controlword, torque)
 
     def _apply_sync(self, operational: bool) -> None:
-        self._advance()
+        self._advance(sync=True)
         if operational and self._latched is not None:
             controlword, torque = self._latched
             self._latched = None
@@ -124,7 +144,7 @@ class EmulatedDrive(EmulatedNode):
         return (velocity,)
 
     def _on_tick(self, t_ns: int) -> None:
-        if self._advance():
+        if self._advance(sync=False):
             self._publish()
 
     # --- hooks: faults ----------------------------------------------------------------------
@@ -141,12 +161,19 @@ class EmulatedDrive(EmulatedNode):
             self._command(Command.DISABLE_VOLTAGE)
         elif option == AbortConnectionOption.QUICK_STOP:
             self._command(Command.QUICK_STOP)
+        if (Obj.ERROR_BEHAVIOUR, 1) in self.store and self.nmt_state is NmtState.OPERATIONAL:
+            behaviour = self.store.get_int(Obj.ERROR_BEHAVIOUR, 1)
+            if behaviour == ErrorBehaviour.PRE_OPERATIONAL:
+                self._set_nmt(NmtState.PRE_OPERATIONAL)
+            elif behaviour == ErrorBehaviour.STOPPED:
+                self._set_nmt(NmtState.STOPPED)
         self._publish()
 
     def _enter_fault(self, error_code: int) -> None:
         self._fault_causes.add(error_code)
         if self.state not in (DriveState.FAULT, DriveState.FAULT_REACTION_ACTIVE):
             self.state = DriveState.FAULT_REACTION_ACTIVE  # transition 13
+            self._start_ramp(Obj.FAULT_REACTION_OPTION, DriveState.FAULT)
         self._publish()
 
     # --- SDO writes of profile objects ------------------------------------------------------
@@ -172,6 +199,7 @@ class EmulatedDrive(EmulatedNode):
             return
         if controlword == previous or controlword & FAULT_RESET_BIT:
             return
+        self._set_halt(bool(controlword & HALT_BIT))
         self._command(command_of(controlword))
 
     def _command(self, command: Command) -> None:
@@ -182,7 +210,52 @@ class EmulatedDrive(EmulatedNode):
         quick_stop_option = self.store.get_int(Obj.QUICK_STOP_OPTION)
         if transition == 16 and quick_stop_option in QUICK_STOP_ENDS_DISABLED:
             return
+        option_object = DEFERRED_BY_OPTION.get(transition)
+        if option_object is not None:  # 5, 8: the state changes at the end of the ramp
+            if self._ramp is None or self._ramp.end_state is not new_state:
+                self._start_ramp(option_object, new_state)
+            return
+        self._ramp = None
         self.state = new_state
+        if transition == 11:
+            end = DriveState.SWITCH_ON_DISABLED if quick_stop_option < 5 else None
+            self._start_ramp(Obj.QUICK_STOP_OPTION, end)
+
+    def _set_halt(self, halted: bool) -> None:
+        """Controlword bit 8 in OPERATION ENABLED: ramp per 0x605D; cleared: follow 0x6071."""
+        was, self._halted = self._halted, halted
+        if self.state is not DriveState.OPERATION_ENABLED or halted is was:
+            return
+        if halted and self._ramp is None:
+            self._start_ramp(Obj.HALT_OPTION, None)
+        elif not halted and self._ramp is not None and self._ramp.end_state is None:
+            self._ramp = None
+
+    def _start_ramp(self, option_object: int, end_state: DriveState | None) -> None:
+        """Start the reaction of ``option_object`` from the torque applied now (or none)."""
+        torque = self.applied_torque_permille
+        option = self.store.get_int(option_object)
+        if not torque or not ramps(option_object, option):
+            self._ramp = None
+            if end_state is not None and option_object in DEFERRED_OPTIONS:
+                self.state = end_state  # disable drive function: at once
+            return
+        step = ramp_step_permille(
+            self.store.get_int(Obj.TORQUE_SLOPE), self.store.get_int(Obj.CYCLE_PERIOD)
+        )
+        self._ramp = TorqueRamp(torque, step, end_state)
+        self._step_ramp()
+
+    def _step_ramp(self) -> bool:
+        """One ramp step; at zero the ramp ends in its state. True if the state changed."""
+        ramp = self._ramp
+        if ramp is None or not ramp.step():
+            return False
+        self._ramp = None
+        if ramp.end_state is None or ramp.end_state is self.state:
+            return False
+        self.state = ramp.end_state
+        return True
 
     def _fault_reset(self) -> None:
         for code in sorted(self._injected):
@@ -192,8 +265,15 @@ class EmulatedDrive(EmulatedNode):
         if not self._fault_causes:
             self.state = DriveState.SWITCH_ON_DISABLED  # transition 15
 
-    def _advance(self) -> bool:
-        """Automatic transitions (14, end of quick stop); True if the state changed."""
+    def _advance(self, sync: bool) -> bool:
+        """Automatic transitions (14, end of quick stop, end of a ramp at SYNC, or at once
+        when the drive is not operational); True if the state changed."""
+        if self._ramp is not None:
+            if self.nmt_state is not NmtState.OPERATIONAL or not self.powered:
+                self._ramp.torque_permille = 0.0  # no torque outside operational: ramp done
+            elif not sync:
+                return False
+            return self._step_ramp()
         if self.state is DriveState.FAULT_REACTION_ACTIVE:
             self.state = DriveState.FAULT
             return True
@@ -208,17 +288,20 @@ class EmulatedDrive(EmulatedNode):
     # --- outputs ----------------------------------------------------------------------------
 
     def _torque_command(self) -> float:
-        enabled = (
+        self._limited = False
+        live = (
             self.powered
-            and self.state is DriveState.OPERATION_ENABLED
             and self.nmt_state is NmtState.OPERATIONAL
             and self.store.get_int(Obj.MODES_OF_OPERATION_DISPLAY) == MODE_CST
         )
-        if not enabled:
-            self._limited = False
+        if not live:
+            return 0.0
+        if self._ramp is not None:
+            return self._ramp.torque_permille
+        if self.state is not DriveState.OPERATION_ENABLED or self._halted:
             return 0.0
         target = self.store.get_int(Obj.TARGET_TORQUE)
-        limit = self.store.get_int(Obj.MAX_CURRENT)
+        limit = min(self.store.get_int(Obj.MAX_TORQUE), self.store.get_int(Obj.MAX_CURRENT))
         self._limited = abs(target) > limit
         return float(max(-limit, min(limit, target)))
 

@@ -22,10 +22,14 @@ class Obj(IntEnum):
     DEVICE_TYPE = 0x1000
     ERROR_REGISTER = 0x1001
     ERROR_HISTORY = 0x1003
+    SYNC_COB_ID = 0x1005
+    CYCLE_PERIOD = 0x1006  # µs between SYNCs
     DEVICE_NAME = 0x1008
+    EMCY_COB_ID = 0x1014
     CONSUMER_HEARTBEAT = 0x1016
     PRODUCER_HEARTBEAT = 0x1017
     IDENTITY = 0x1018
+    ERROR_BEHAVIOUR = 0x1029  # sub 1: NMT reaction to a communication error
     RPDO1_COMM = 0x1400
     RPDO1_MAP = 0x1600
     TPDO1_COMM = 0x1800
@@ -37,17 +41,24 @@ class Obj(IntEnum):
     CONTROLWORD = 0x6040
     STATUSWORD = 0x6041
     QUICK_STOP_OPTION = 0x605A
+    SHUTDOWN_OPTION = 0x605B
+    DISABLE_OPERATION_OPTION = 0x605C
+    HALT_OPTION = 0x605D
+    FAULT_REACTION_OPTION = 0x605E
     MODES_OF_OPERATION = 0x6060
     MODES_OF_OPERATION_DISPLAY = 0x6061
     POSITION_ACTUAL = 0x6064  # increments
     VELOCITY_ACTUAL = 0x606C  # increments/s
     TARGET_TORQUE = 0x6071  # ‰ of rated torque
+    MAX_TORQUE = 0x6072  # ‰ of rated torque
     MAX_CURRENT = 0x6073  # ‰ of rated current
     RATED_CURRENT = 0x6075  # mA
     RATED_TORQUE = 0x6076  # mN·m
     TORQUE_ACTUAL = 0x6077  # ‰ of rated torque
     CURRENT_ACTUAL = 0x6078  # ‰ of rated current
+    TORQUE_SLOPE = 0x6087  # ‰ of rated torque per s
     POSITION_ENCODER_RESOLUTION = 0x608F  # sub 1 increments, sub 2 motor revolutions
+    INTERPOLATION_PERIOD = 0x60C2  # sub 1 value, sub 2 index: value·10^index s
     SUPPORTED_DRIVE_MODES = 0x6502
 
 
@@ -58,6 +69,14 @@ class AbortConnectionOption(IntEnum):
     FAULT = 1
     DISABLE_VOLTAGE = 2
     QUICK_STOP = 3
+
+
+class ErrorBehaviour(IntEnum):
+    """0x1029:01: NMT state after a communication error (CiA 301)."""
+
+    PRE_OPERATIONAL = 0
+    NO_CHANGE = 1
+    STOPPED = 2
 
 
 @cache

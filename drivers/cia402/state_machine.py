@@ -86,6 +86,7 @@ class Controlword(IntEnum):
 
 
 FAULT_RESET_BIT = 0x0080
+HALT_BIT = 0x0100  # controlword bit 8: halt (reaction 0x605D), in OPERATION ENABLED
 
 
 class Command(Enum):

@@ -111,6 +111,7 @@ def test_boot_up_and_pdos_only_in_operational() -> None:
 
 def test_power_state_walk_through_every_commanded_transition() -> None:
     bench = Bench()
+    bench.drive.store.write_raw(Obj.QUICK_STOP_OPTION, 0, bytes.fromhex("06 00"))
     bench.start()
     walk = [
         (0x06, S.READY_TO_SWITCH_ON),  # 2
@@ -176,7 +177,7 @@ def test_torque_limit_and_zero_torque_outside_operation_enabled() -> None:
     assert status.statusword & 0x0800  # internal limit active
     assert status.current_actual_permille == -300  # echo plant: 1 ‰ torque = 1 ‰ current
     bench.cycle(0x02, 500)
-    assert bench.plant.torque_permille == 0.0  # quick stop in torque mode: zero torque
+    assert bench.plant.torque_permille == -200.0  # quick stop 0x605A = 2: torque ramp
 
 
 def test_no_torque_without_cyclic_synchronous_torque_mode() -> None:
@@ -223,6 +224,7 @@ def test_heartbeat_consumer_timeout_quick_stops_the_drive() -> None:
     bench = Bench()
     bench.drive.store.write_raw(Obj.CONSUMER_HEARTBEAT, 1, (0x7F << 16 | 50).to_bytes(4, "little"))
     bench.drive.store.write_raw(Obj.ABORT_CONNECTION_OPTION, 0, (3).to_bytes(2, "little"))
+    bench.drive.store.write_raw(Obj.QUICK_STOP_OPTION, 0, bytes.fromhex("06 00"))
     bench.start()
     assert bench.drive.tick(10 * MS) == []  # not watching before the first heartbeat
     for controlword in (0x06, 0x07, 0x0F):
