@@ -189,3 +189,17 @@ class ThreadedPump:
                 for device in self.devices:
                     frames += device.tick(now)
                 send_all(self.bus, frames)
+
+
+def written(request: str) -> list[tuple[str, str]]:
+    """An expedited SDO write (request hex), its confirmation and its read-back exchange.
+
+    Bring-up reads back every object it writes: the upload answers with the same bytes.
+    """
+    data = bytes.fromhex(request)
+    mux = data[1:4].hex(" ")
+    upload = {0x2F: 0x4F, 0x2B: 0x4B, 0x23: 0x43}[data[0]]
+    return [
+        (request, f"60 {mux} 00 00 00 00"),
+        (f"40 {mux} 00 00 00 00", f"{upload:02x} {mux} {data[4:8].hex(' ')}"),
+    ]

@@ -5,7 +5,7 @@ from __future__ import annotations
 import math
 
 import can
-from drivers_harness import FakeEncoderPlant, Lockstep
+from drivers_harness import FakeEncoderPlant, Lockstep, written
 
 from drivers.cia301 import BusSdoClient, NmtCommand, make_nmt, make_sync, send_nmt
 from drivers.cia406 import EmulatedEncoder, EncoderHost, EncoderSetup, configure_encoder, load_od
@@ -51,16 +51,19 @@ ENCODER_BRING_UP = [
     ("40 18 10 02 00 00 00 00", "43 18 10 02 a2 5e 00 00"),
     ("40 18 10 03 00 00 00 00", "43 18 10 03 00 00 01 00"),
     ("40 18 10 04 00 00 00 00", "43 18 10 04 01 00 00 00"),
-    ("23 00 18 01 82 01 00 80", "60 00 18 01 00 00 00 00"),  # TPDO1 invalid
-    ("2f 00 1a 00 00 00 00 00", "60 00 1a 00 00 00 00 00"),
-    ("23 00 1a 01 20 00 04 60", "60 00 1a 01 00 00 00 00"),  # 0x6004 i32
-    ("23 00 1a 02 20 01 30 60", "60 00 1a 02 00 00 00 00"),  # 0x6030:01 i32
-    ("2f 00 1a 00 02 00 00 00", "60 00 1a 00 00 00 00 00"),
-    ("2f 00 18 02 01 00 00 00", "60 00 18 02 00 00 00 00"),
-    ("23 00 18 01 82 01 00 00", "60 00 18 01 00 00 00 00"),  # TPDO1 valid
-    ("23 01 60 00 00 00 08 00", "60 01 60 00 00 00 00 00"),  # 2^19 increments per rev
-    ("40 01 60 00 00 00 00 00", "43 01 60 00 00 00 08 00"),
-    ("2b 17 10 00 0a 00 00 00", "60 17 10 00 00 00 00 00"),  # heartbeat 10 ms
+    ("40 01 65 00 00 00 00 00", "43 01 65 00 00 00 08 00"),  # physical resolution 2^19
+    *written("23 00 18 01 82 01 00 80"),  # TPDO1 invalid
+    *written("2f 00 1a 00 00 00 00 00"),
+    *written("23 00 1a 01 20 00 04 60"),  # 0x6004 i32
+    *written("23 00 1a 02 20 01 30 60"),  # 0x6030:01 i32
+    *written("2f 00 1a 00 02 00 00 00"),
+    *written("2f 00 18 02 01 00 00 00"),
+    *written("23 00 18 01 82 01 00 00"),  # TPDO1 valid
+    *written("2b 00 60 00 04 00 00 00"),  # operating parameters: scaling on
+    *written("23 01 60 00 00 00 08 00"),  # 2^19 increments per rev
+    *written("2b 17 10 00 0a 00 00 00"),  # heartbeat 10 ms
+    ("40 00 65 00 00 00 00 00", "4b 00 65 00 04 00 00 00"),  # operating status: scaling
+    ("40 02 60 00 00 00 00 00", "43 02 60 00 00 00 00 80"),  # 2^19 × 4096 revolutions
 ]
 
 

@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import can
 import pytest
-from drivers_harness import FakeDrivePlant, Lockstep
+from drivers_harness import FakeDrivePlant, Lockstep, written
 
 from drivers.cia301.bus_sdo import BusSdoClient
 from drivers.cia301.sdo_client import SdoDownload, SdoProtocolError, SdoUpload
@@ -207,39 +207,50 @@ BRING_UP = [
     ("40 18 10 03 00 00 00 00", "43 18 10 03 00 00 01 00"),
     ("40 18 10 04 00 00 00 00", "43 18 10 04 01 00 00 00"),
     # RPDO1: invalidate, unmap, map 0x6040 u16 + 0x6071 i16, count 2, type 1, validate
-    ("23 00 14 01 01 02 00 80", "60 00 14 01 00 00 00 00"),
-    ("2f 00 16 00 00 00 00 00", "60 00 16 00 00 00 00 00"),
-    ("23 00 16 01 10 00 40 60", "60 00 16 01 00 00 00 00"),
-    ("23 00 16 02 10 00 71 60", "60 00 16 02 00 00 00 00"),
-    ("2f 00 16 00 02 00 00 00", "60 00 16 00 00 00 00 00"),
-    ("2f 00 14 02 01 00 00 00", "60 00 14 02 00 00 00 00"),
-    ("23 00 14 01 01 02 00 00", "60 00 14 01 00 00 00 00"),
+    *written("23 00 14 01 01 02 00 80"),
+    *written("2f 00 16 00 00 00 00 00"),
+    *written("23 00 16 01 10 00 40 60"),
+    *written("23 00 16 02 10 00 71 60"),
+    *written("2f 00 16 00 02 00 00 00"),
+    *written("2f 00 14 02 01 00 00 00"),
+    *written("23 00 14 01 01 02 00 00"),
     # TPDO1: 0x6041 u16 + 0x6078 i16 + 0x6064 i32
-    ("23 00 18 01 81 01 00 80", "60 00 18 01 00 00 00 00"),
-    ("2f 00 1a 00 00 00 00 00", "60 00 1a 00 00 00 00 00"),
-    ("23 00 1a 01 10 00 41 60", "60 00 1a 01 00 00 00 00"),
-    ("23 00 1a 02 10 00 78 60", "60 00 1a 02 00 00 00 00"),
-    ("23 00 1a 03 20 00 64 60", "60 00 1a 03 00 00 00 00"),
-    ("2f 00 1a 00 03 00 00 00", "60 00 1a 00 00 00 00 00"),
-    ("2f 00 18 02 01 00 00 00", "60 00 18 02 00 00 00 00"),
-    ("23 00 18 01 81 01 00 00", "60 00 18 01 00 00 00 00"),
+    *written("23 00 18 01 81 01 00 80"),
+    *written("2f 00 1a 00 00 00 00 00"),
+    *written("23 00 1a 01 10 00 41 60"),
+    *written("23 00 1a 02 10 00 78 60"),
+    *written("23 00 1a 03 20 00 64 60"),
+    *written("2f 00 1a 00 03 00 00 00"),
+    *written("2f 00 18 02 01 00 00 00"),
+    *written("23 00 18 01 81 01 00 00"),
     # TPDO2: 0x606C i32
-    ("23 01 18 01 81 02 00 80", "60 01 18 01 00 00 00 00"),
-    ("2f 01 1a 00 00 00 00 00", "60 01 1a 00 00 00 00 00"),
-    ("23 01 1a 01 20 00 6c 60", "60 01 1a 01 00 00 00 00"),
-    ("2f 01 1a 00 01 00 00 00", "60 01 1a 00 00 00 00 00"),
-    ("2f 01 18 02 01 00 00 00", "60 01 18 02 00 00 00 00"),
-    ("23 01 18 01 81 02 00 00", "60 01 18 01 00 00 00 00"),
+    *written("23 01 18 01 81 02 00 80"),
+    *written("2f 01 1a 00 00 00 00 00"),
+    *written("23 01 1a 01 20 00 6c 60"),
+    *written("2f 01 1a 00 01 00 00 00"),
+    *written("2f 01 18 02 01 00 00 00"),
+    *written("23 01 18 01 81 02 00 00"),
     # mode of operation 10 (CST), read back 0x6061
-    ("2f 60 60 00 0a 00 00 00", "60 60 60 00 00 00 00 00"),
+    *written("2f 60 60 00 0a 00 00 00"),
     ("40 61 60 00 00 00 00 00", "4f 61 60 00 0a 00 00 00"),
     # max current 1000 ‰
-    ("2b 73 60 00 e8 03 00 00", "60 73 60 00 00 00 00 00"),
+    *written("2b 73 60 00 e8 03 00 00"),
     # producer heartbeat 10 ms; consumer: node 0x7F, 50 ms
-    ("2b 17 10 00 0a 00 00 00", "60 17 10 00 00 00 00 00"),
-    ("23 16 10 01 32 00 7f 00", "60 16 10 01 00 00 00 00"),
+    *written("2b 17 10 00 0a 00 00 00"),
+    *written("23 16 10 01 32 00 7f 00"),
     # abort connection option: quick stop
-    ("2b 07 60 00 03 00 00 00", "60 07 60 00 00 00 00 00"),
+    *written("2b 07 60 00 03 00 00 00"),
+    # SYNC consumer 0x080; cycle period 1000 µs; interpolation period 1·10^-3 s
+    ("40 05 10 00 00 00 00 00", "43 05 10 00 80 00 00 00"),
+    *written("23 06 10 00 e8 03 00 00"),
+    *written("2f c2 60 01 01 00 00 00"),
+    *written("2f c2 60 02 fd 00 00 00"),
+    # quick stop option 2 (torque ramp, then SWITCH ON DISABLED); max torque 1000 ‰
+    *written("2b 5a 60 00 02 00 00 00"),
+    *written("2b 72 60 00 e8 03 00 00"),
+    # rated current 10 A, rated torque 94 N·m: 1000 ‰ × K_t 0.094 N·m/‰
+    ("40 75 60 00 00 00 00 00", "43 75 60 00 10 27 00 00"),
+    ("40 76 60 00 00 00 00 00", "43 76 60 00 30 6f 01 00"),
     # encoder resolution 2^17 increments per 1 revolution
     ("40 8f 60 01 00 00 00 00", "43 8f 60 01 00 00 02 00"),
     ("40 8f 60 02 00 00 00 00", "43 8f 60 02 01 00 00 00"),
@@ -260,7 +271,7 @@ def test_drive_bring_up_exchange(open_bus) -> None:  # type: ignore[no-untyped-d
         on_other=lambda m: host.receive(m, loop.t_ns),
         clock_ns=loop.clock_ns,
     )
-    identity = configure_drive(client, DriveSetup())
+    identity = configure_drive(client, DriveSetup(torque_constant_nm_per_permille=0.094))
     assert identity.name == "sea-hil SEA drive (CiA 402 CST)"
     assert (identity.profile, identity.product_code) == (402, 0x5EA1)
 

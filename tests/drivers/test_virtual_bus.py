@@ -138,15 +138,18 @@ def test_controller_heartbeat_loss_quick_stops_the_drive(open_bus) -> None:  # t
     assert host.last_fault is not None
     assert host.last_fault.name == "heartbeat/life guard error"
     assert 50 * MS < host.last_fault.t_ns - last <= 51 * MS
-    assert rig.plant.torque_permille == 0.0
-    loop.cycle(host, 200.0)  # the EMCY came after this cycle's TPDO
-    assert host.state is DriveState.QUICK_STOP_ACTIVE  # 0x6007 = 3 from bring-up
+    # 0x6007 = 3 from bring-up: quick stop; 0x605A = 2: the torque ramps down at 0x6087 =
+    # 100 000 ‰/s, 100 ‰ per 1 ms SYNC (0x1006 from bring-up), then SWITCH ON DISABLED
+    assert rig.plant.torque_permille == 100.0
+    loop.cycle(host, 200.0)  # the ramp ends at this SYNC, before its TPDO
+    assert host.state is DriveState.SWITCH_ON_DISABLED
     assert rig.plant.torque_permille == 0.0
 
     for _ in range(20):
         step = loop.cycle(host)
-        assert step is not None and step.interrupted and host.state is DriveState.QUICK_STOP_ACTIVE
+        assert step is not None and step.interrupted
+        assert host.state is DriveState.SWITCH_ON_DISABLED and rig.plant.torque_permille == 0.0
     loop.controller_alive = True
     loop.run_until(lambda: host.active_faults == (), host, limit=20)
-    assert host.state is DriveState.QUICK_STOP_ACTIVE  # no automatic re-enable
-    assert rig.enable() == 5  # re-requested: QSA → SOD → RTSO → SO → OE
+    assert host.state is DriveState.SWITCH_ON_DISABLED  # no automatic re-enable
+    assert rig.enable() == 4  # re-requested: SOD → RTSO → SO → OE
