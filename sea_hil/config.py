@@ -181,6 +181,15 @@ class ScenarioConfig:
 
 
 @dataclass(frozen=True)
+class IdentityConfig:
+    """0x1018 a device must report, else bring-up refuses it (exit 3); null: any value."""
+
+    vendor_id: int | None = _f(None, lo=0, hi=2**32 - 1)
+    product_code: int | None = _f(None, lo=0, hi=2**32 - 1)
+    revision: int | None = _f(None, lo=0, hi=2**32 - 1)
+
+
+@dataclass(frozen=True)
 class CanConfig:
     """CANopen node ids and timing (DESIGN.md defaults)."""
 
@@ -191,6 +200,12 @@ class CanConfig:
     heartbeat_timeout_ms: int = _f(300, lo=1, hi=65535)  # 0x1016: consumer time
     sdo_timeout_s: float = _f(0.5, **POSITIVE)
     feedback_timeout_s: float = _f(1.0, **POSITIVE)  # lockstep: wait for TPDOs this long
+    drive_identity: IdentityConfig = field(default_factory=IdentityConfig)
+    encoder_identity: IdentityConfig = field(default_factory=IdentityConfig)
+    # 0x6000 bit 0: the link encoder counts against the link's positive direction (mounting)
+    encoder_invert_direction: bool = False
+    # 0x6003 at bring-up: the link position then reads this (the link zero); null: no preset
+    encoder_preset_increments: int | None = _f(None, lo=-(2**31), hi=2**31 - 1)
 
 
 @dataclass(frozen=True)

@@ -27,6 +27,7 @@ import can
 
 from drivers.cia301.bringup import DeviceIdentity, send_nmt
 from drivers.cia301.heartbeat import HeartbeatProducer
+from drivers.cia301.identity import ExpectedIdentity
 from drivers.cia301.nmt import NmtCommand, NmtState
 from drivers.cia402 import DriveHost, DriveSetup, DriveState, DriveTarget, configure_drive
 from drivers.cia402 import load_od as drive_od
@@ -34,7 +35,7 @@ from drivers.cia406 import EncoderHost, EncoderSetup, configure_encoder
 from drivers.cia406 import load_od as encoder_od
 from drivers.errors import CanOpenError
 from sea_hil import build
-from sea_hil.config import Config
+from sea_hil.config import Config, IdentityConfig
 from sea_hil.cycle import CycleRecord
 from sea_hil.errors import BusError, FeedbackTimeout, driver_errors
 from sea_hil.record.cyclelog import CycleLogger, TimingRecord
@@ -161,13 +162,22 @@ class ControllerNode:
             producer_time_ms=c.heartbeat_period_ms,
             max_current_permille=round(s.current_limit_permille),
             increments_per_rev=self.cfg.encoders.motor_increments_per_rev,
+            cycle_period_us=round(self.cfg.controller.period_s * 1e6),
+            expected_identity=expected_identity(c.drive_identity),
+            torque_constant_nm_per_permille=self.cfg.plant.torque_constant_nm_per_permille,
         )
         self.result.identities["drive"] = configure_drive(
             link.sdo(c.drive_node, drive_od(c.drive_node), c.sdo_timeout_s), drive_setup
         )
+        encoder_setup = EncoderSetup(
+            self.cfg.encoders.link_increments_per_rev,
+            c.heartbeat_period_ms,
+            invert_direction=c.encoder_invert_direction,
+            preset_increments=c.encoder_preset_increments,
+            expected_identity=expected_identity(c.encoder_identity),
+        )
         self.result.identities["encoder"] = configure_encoder(
-            link.sdo(c.encoder_node, encoder_od(c.encoder_node), c.sdo_timeout_s),
-            EncoderSetup(self.cfg.encoders.link_increments_per_rev, c.heartbeat_period_ms),
+            link.sdo(c.encoder_node, encoder_od(c.encoder_node), c.sdo_timeout_s), encoder_setup
         )
         # 0x1016 is set now: a heartbeat at once starts the drive's watch over us (CiA 301)
         link.heartbeat.restart(link.heartbeat.period_ns)
@@ -364,3 +374,10 @@ class ControllerNode:
                 gc.enable()
                 gc.unfreeze()
             self.bring_down()
+
+
+def expected_identity(cfg: IdentityConfig) -> ExpectedIdentity | None:
+    """The 0x1018 check a ``can.*_identity`` section asks for; None when it sets nothing."""
+    if cfg.vendor_id is None and cfg.product_code is None and cfg.revision is None:
+        return None
+    return ExpectedIdentity(cfg.vendor_id, cfg.product_code, cfg.revision)

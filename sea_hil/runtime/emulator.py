@@ -72,11 +72,13 @@ class EmulatorNode:
             self.plant,
             cfg.can.drive_node,
             increments_per_rev=cfg.encoders.motor_increments_per_rev,
+            rated_torque_mnm=round(cfg.plant.torque_constant_nm_per_permille * 1e6),  # 0x6076
         )
         self.encoder = EmulatedEncoder(
             self.plant,
             cfg.can.encoder_node,
             increments_per_rev=cfg.encoders.link_increments_per_rev,
+            mounted_inverted=cfg.can.encoder_invert_direction,  # bring-up's 0x6000 undoes it
         )
         self.devices = (self.drive, self.encoder)
         self.stats = EmulatorStats()
