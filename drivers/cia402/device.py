@@ -36,7 +36,13 @@ from drivers.cia402.objects import (
     Obj,
     load_od,
 )
-from drivers.cia402.reactions import TorqueRamp, ramp_step_permille, ramps
+from drivers.cia402.reactions import (
+    SYNC_LOST_CYCLES,
+    TorqueRamp,
+    cycle_ns,
+    ramp_step_permille,
+    ramps,
+)
 from drivers.cia402.state_machine import (
     FAULT_RESET_BIT,
     HALT_BIT,
@@ -246,15 +252,16 @@ class EmulatedDrive(EmulatedNode):
         self._ramp = TorqueRamp(torque, step, end_state)
         self._step_ramp()
 
-    def _step_ramp(self) -> bool:
-        """One ramp step; at zero the ramp ends in its state. True if the state changed."""
+    def _step_ramp(self, steps: int = 1) -> bool:
+        """Ramp steps; at zero the ramp ends in its state. True (torque changed) if it ran."""
         ramp = self._ramp
-        if ramp is None or not ramp.step():
+        if ramp is None:
             return False
-        self._ramp = None
-        if ramp.end_state is None or ramp.end_state is self.state:
-            return False
-        self.state = ramp.end_state
+        ramp.stepped_ns = self._now_ns
+        if any(ramp.step() for _ in range(steps)):
+            self._ramp = None
+            if ramp.end_state is not None:
+                self.state = ramp.end_state
         return True
 
     def _fault_reset(self) -> None:
@@ -266,13 +273,16 @@ class EmulatedDrive(EmulatedNode):
             self.state = DriveState.SWITCH_ON_DISABLED  # transition 15
 
     def _advance(self, sync: bool) -> bool:
-        """Automatic transitions (14, end of quick stop, end of a ramp at SYNC, or at once
-        when the drive is not operational); True if the state changed."""
-        if self._ramp is not None:
+        """Automatic transitions (14, end of quick stop) and ramp steps (at SYNC, on the
+        drive's clock without SYNCs, at once when not operational); True if anything changed."""
+        ramp = self._ramp
+        if ramp is not None:
             if self.nmt_state is not NmtState.OPERATIONAL or not self.powered:
-                self._ramp.torque_permille = 0.0  # no torque outside operational: ramp done
-            elif not sync:
-                return False
+                ramp.torque_permille = 0.0  # no torque outside operational: ramp done
+            elif not sync:  # no SYNC for SYNC_LOST_CYCLES periods: the drive's own clock
+                period_ns = cycle_ns(self.store.get_int(Obj.CYCLE_PERIOD))
+                elapsed = (self._now_ns - ramp.stepped_ns) // period_ns
+                return elapsed >= SYNC_LOST_CYCLES and self._step_ramp(elapsed)
             return self._step_ramp()
         if self.state is DriveState.FAULT_REACTION_ACTIVE:
             self.state = DriveState.FAULT

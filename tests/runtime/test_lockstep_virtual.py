@@ -11,6 +11,7 @@ from helpers import config
 from drivers.cia301.error_codes import ErrorCode
 from drivers.cia301.nmt import NmtState
 from drivers.cia402 import DriveState
+from drivers.cia402.reactions import SYNC_LOST_CYCLES
 from sea_hil.runtime.clock import SteppedClocks
 from sea_hil.runtime.emulator import EmulatorNode
 from sea_hil.runtime.session import InProcessPair
@@ -134,4 +135,15 @@ def test_controller_heartbeat_loss_quick_stops_the_drive(
     assert timeout_ms - cfg.can.heartbeat_period_ms <= lost_after_ms <= timeout_ms + 1
     emcy = [m for m in sent if m.arbitration_id == 0x80 + cfg.can.drive_node]
     assert emcy and int.from_bytes(emcy[0].data[0:2], "little") == 0x8130
+    # 0x605A = 2: no SYNCs come, so the torque ramps down on the drive's own clock (after
+    # SYNC_LOST_CYCLES periods, at 0x6087 = 100 ‰/ms), then SWITCH ON DISABLED
+    t_stop = clocks.supervision_ns()
+    while emu.drive.state is DriveState.QUICK_STOP_ACTIVE and (
+        clocks.supervision_ns() - t_stop < 1e9
+    ):
+        clocks.advance(1_000_000)
+        emu.tick()
+    assert emu.drive.state is DriveState.SWITCH_ON_DISABLED
     assert emu.plant.command_permille == 0.0
+    ramp_ms = (clocks.supervision_ns() - t_stop) / 1e6
+    assert ramp_ms <= SYNC_LOST_CYCLES + cfg.safety.current_limit_permille / 100 + 1
