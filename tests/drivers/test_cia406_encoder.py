@@ -5,10 +5,12 @@ from __future__ import annotations
 import math
 
 import can
+import pytest
 from drivers_harness import FakeEncoderPlant, Lockstep, written
 
 from drivers.cia301 import BusSdoClient, NmtCommand, make_nmt, make_sync, send_nmt
 from drivers.cia406 import EmulatedEncoder, EncoderHost, EncoderSetup, configure_encoder, load_od
+from drivers.errors import NodeError
 
 
 def hexes(frames: list[can.Message]) -> list[tuple[int, str]]:
@@ -83,3 +85,89 @@ def test_encoder_bring_up_exchange_and_start(open_bus) -> None:  # type: ignore[
         expected += [(0x602, request), (0x582, response)]
     assert [f for f in frames if f[0] != 0x702 or f == (0x702, "00")][: len(expected)] == expected
     assert frames[-1] == (0x000, "01 02")
+
+
+def started_encoder(q_rad: float = math.pi / 2, **kwargs: int | bool) -> EmulatedEncoder:
+    encoder = EmulatedEncoder(FakeEncoderPlant(q_rad=q_rad, q_dot_rad_s=math.pi), **kwargs)  # type: ignore[arg-type]
+    encoder.boot(0)
+    encoder.receive(make_nmt(NmtCommand.START, 2), 0)
+    return encoder
+
+
+def sample(encoder: EmulatedEncoder) -> tuple[int, int]:
+    (tpdo,) = encoder.receive(make_sync(), 1)
+    data = bytes(tpdo.data)
+    return int.from_bytes(data[:4], "little", signed=True), int.from_bytes(
+        data[4:], "little", signed=True
+    )
+
+
+def write(encoder: EmulatedEncoder, index: int, value: int) -> None:
+    size = 2 if index == 0x6000 else 4
+    encoder.store.write_raw(index, 0, value.to_bytes(size, "little", signed=index == 0x6003))
+
+
+def test_operating_parameters_direction_and_scaling() -> None:
+    encoder = started_encoder(resolution=1 << 20)
+    assert sample(encoder) == (1 << 17, 1 << 18)  # factory: scaling on, 0x6001 = 2^19
+    assert encoder.store.get_int(0x6500) == 0x0004
+    assert encoder.store.get_int(0x6002) == (1 << 19) * 4096
+    write(encoder, 0x6000, 0x0005)  # code sequence inverted
+    assert sample(encoder) == (-(1 << 17), -(1 << 18))
+    assert encoder.store.get_int(0x6500) == 0x0005
+    write(encoder, 0x6000, 0x0000)  # scaling off: the physical resolution 0x6501 = 2^20
+    assert sample(encoder) == (1 << 18, 1 << 19)
+    write(encoder, 0x6001, 1000)  # no effect without the scaling bit
+    assert sample(encoder) == (1 << 18, 1 << 19)
+    write(encoder, 0x6000, 0x0004)
+    assert sample(encoder) == (250, 500)
+    assert encoder.store.get_int(0x6002) == 1000 * 4096
+
+
+def test_encoder_refuses_unsupported_parameters_and_resolutions() -> None:
+    encoder = started_encoder()
+    for index, value, code in [
+        (0x6000, 0x0002, 0x06090030),  # commissioning diagnostics: not supported
+        (0x6000, 0x0008, 0x06090031),  # beyond the EDS range
+        (0x6001, (1 << 19) + 1, 0x06090031),  # above 0x6501
+        (0x6001, 0, 0x06090032),
+    ]:
+        request = bytes((0x2B if index == 0x6000 else 0x23, index & 0xFF, index >> 8, 0))
+        request += value.to_bytes(4, "little")
+        msg = can.Message(arbitration_id=0x602, is_extended_id=False, data=request)
+        (response,) = encoder.receive(msg, 1)
+        assert response.data[0] == 0x80 and int.from_bytes(response.data[4:], "little") == code
+    assert sample(encoder)[0] == 1 << 17  # unchanged
+
+
+def test_preset_sets_the_present_position() -> None:
+    encoder = started_encoder(q_rad=math.pi / 2)
+    write(encoder, 0x6003, -1000)
+    assert sample(encoder)[0] == -1000
+    encoder.plant.q_rad = math.pi  # type: ignore[attr-defined]
+    assert sample(encoder)[0] == -1000 + (1 << 18) - (1 << 17)
+    write(encoder, 0x6000, 0x0004)  # new operating parameters clear the preset
+    assert sample(encoder)[0] == 1 << 18
+
+
+def test_reversed_mounting_is_undone_by_the_direction_bit_at_bring_up(open_bus) -> None:  # type: ignore[no-untyped-def]
+    host_bus, device_bus = open_bus("host"), open_bus("device")
+    encoder = EmulatedEncoder(FakeEncoderPlant(q_rad=0.5), mounted_inverted=True)
+    loop = Lockstep(host_bus, device_bus, [encoder], [])
+    loop.boot()
+    client = BusSdoClient(host_bus, 2, load_od(2), on_idle=loop.idle, clock_ns=loop.clock_ns)
+    assert encoder.inverted
+    configure_encoder(client, EncoderSetup(invert_direction=True, preset_increments=123))
+    assert not encoder.inverted and encoder.store.get_int(0x6003) == 123
+    encoder.receive(make_nmt(NmtCommand.START, 2), 0)
+    assert sample(encoder)[0] == 123  # the link zero set by the preset
+
+
+def test_encoder_bring_up_refuses_a_coarser_encoder(open_bus) -> None:  # type: ignore[no-untyped-def]
+    host_bus, device_bus = open_bus("host"), open_bus("device")
+    encoder = EmulatedEncoder(FakeEncoderPlant(), increments_per_rev=1 << 12, resolution=1 << 12)
+    loop = Lockstep(host_bus, device_bus, [encoder], [])
+    loop.boot()
+    client = BusSdoClient(host_bus, 2, load_od(2), on_idle=loop.idle, clock_ns=loop.clock_ns)
+    with pytest.raises(NodeError, match=r"resolves 4096 increments .*0x6501.* 524288"):
+        configure_encoder(client, EncoderSetup())
