@@ -1,7 +1,10 @@
 """Interoperability with the ``canopen`` package, in both directions.
 
+- canopen's ``import_od`` reads both shipped EDS files with every device object listed.
 - canopen's master (``BaseNode402`` on a ``RemoteNode`` built from our shipped EDS) reads and
-  writes our emulated drive over SDO and walks its state machine (statusword over SDO).
+  writes our emulated drive over SDO and walks its state machine (statusword over SDO),
+  also with the cycle-time, stop-reaction and torque-limit objects configured and SYNCs
+  running (the quick stop ramps the torque per 0x605A).
 - Our host bring-up configures a drive that is not ours: a canopen ``LocalNode`` set up here
   as a minimal CiA 402 drive, then starts and stops it with NMT.
 """
@@ -13,7 +16,7 @@ from collections.abc import Callable
 
 import canopen
 import pytest
-from canopen.objectdictionary import ObjectDictionary, ODRecord, ODVariable
+from canopen.objectdictionary import ObjectDictionary, ODRecord, ODVariable, import_od
 from canopen.objectdictionary.datatypes import (
     INTEGER8,
     INTEGER16,
@@ -27,6 +30,19 @@ from drivers_harness import FakeDrivePlant, ThreadedPump
 from drivers.cia301 import BusSdoClient, NmtCommand, NmtState, drain, send_nmt
 from drivers.cia301.sdo_codec import AbortCode
 from drivers.cia402 import EDS_PATH, DriveHost, DriveSetup, EmulatedDrive, configure_drive, load_od
+from drivers.cia406 import EDS_PATH as ENCODER_EDS_PATH
+
+#: (index, subindex) of the device objects each EDS must describe (issue 13).
+DRIVE_OBJECTS = [
+    (0x1005, 0), (0x1006, 0), (0x1014, 0), (0x1018, 1), (0x1018, 2), (0x1018, 3),
+    (0x1029, 1), (0x605A, 0), (0x605B, 0), (0x605C, 0), (0x605D, 0), (0x605E, 0),
+    (0x6072, 0), (0x6073, 0), (0x6075, 0), (0x6076, 0), (0x6087, 0), (0x608F, 1),
+    (0x608F, 2), (0x60C2, 1), (0x60C2, 2), (0x6502, 0),
+]  # fmt: skip
+ENCODER_OBJECTS = [
+    (0x1005, 0), (0x1014, 0), (0x1018, 1), (0x6000, 0), (0x6001, 0), (0x6002, 0),
+    (0x6003, 0), (0x6004, 0), (0x6500, 0), (0x6501, 0),
+]  # fmt: skip
 
 
 def wait_for(condition: Callable[[], bool], timeout_s: float = 2.0) -> None:
@@ -35,6 +51,23 @@ def wait_for(condition: Callable[[], bool], timeout_s: float = 2.0) -> None:
     while not condition():
         assert time.monotonic() < deadline, "condition not reached in time"
         time.sleep(0.001)
+
+
+@pytest.mark.parametrize(
+    ("path", "objects"), [(EDS_PATH, DRIVE_OBJECTS), (ENCODER_EDS_PATH, ENCODER_OBJECTS)]
+)
+def test_canopen_import_od_finds_every_device_object(
+    path: object, objects: list[tuple[int, int]]
+) -> None:
+    od = import_od(str(path), 5)
+    for index, subindex in objects:
+        obj = od[index]
+        var = obj if isinstance(obj, ODVariable) else obj[subindex]
+        assert (var.index, var.subindex) == (index, subindex)
+        assert var.default is not None, f"0x{index:04X}:{subindex} has no default"
+    assert od[0x1014].default == 0x85  # $NODEID resolved
+    limited = od[0x6073] if path == EDS_PATH else od[0x6000]
+    assert limited.max == (32767 if path == EDS_PATH else 5)  # value ranges reach canopen too
 
 
 def test_canopen_master_drives_our_emulated_drive(open_bus) -> None:  # type: ignore[no-untyped-def]
@@ -79,6 +112,55 @@ def test_canopen_master_drives_our_emulated_drive(open_bus) -> None:  # type: ig
             node.state = "OPERATION ENABLED"
             assert node.state == "OPERATION ENABLED"
         finally:
+            network.disconnect()
+
+
+def test_canopen_master_configures_the_new_objects_and_quick_stops(open_bus) -> None:  # type: ignore[no-untyped-def]
+    master_bus, device_bus = open_bus("master"), open_bus("device")
+    plant = FakeDrivePlant()
+    drive = EmulatedDrive(plant)
+    network = canopen.Network(master_bus)
+    network.NOTIFIER_CYCLE = 0.02
+    node = BaseNode402(1, str(EDS_PATH))
+    network.add_node(node)
+    with ThreadedPump(device_bus, [drive]) as pump:
+        network.connect()
+        try:
+            assert node.sdo["Quick stop option code"].raw == 2  # the default
+            assert node.sdo["COB-ID EMCY"].raw == 0x81
+            node.sdo["Communication cycle period"].raw = 5000  # µs
+            node.sdo["Interpolation time period"]["Interpolation time period value"].raw = 5
+            node.sdo["Interpolation time period"]["Interpolation time index"].raw = -3
+            node.sdo["Max torque"].raw = 400
+            node.sdo["Torque slope"].raw = 20_000  # ‰/s: 100 ‰ per 5 ms SYNC
+            with pytest.raises(canopen.SdoAbortedError) as refused:
+                node.sdo["Max current"].raw = 32768
+            assert refused.value.code == AbortCode.VALUE_TOO_HIGH
+            with pytest.raises(canopen.SdoAbortedError) as refused:
+                node.sdo["Interpolation time period"]["Interpolation time index"].raw = -7
+            assert refused.value.code == AbortCode.VALUE_TOO_LOW
+
+            node.op_mode = "CYCLIC SYNCHRONOUS TORQUE"
+            node.nmt.state = "OPERATIONAL"
+            wait_for(lambda: drive.nmt_state is NmtState.OPERATIONAL)
+            node.state = "OPERATION ENABLED"
+            node.sdo[0x6071].raw = 900
+            assert plant.torque_permille == 400.0  # clamped by 0x6072 (below 0x6073)
+            assert node.statusword & 0x0800  # internal limit active
+
+            network.sync.start(0.005)
+            node.controlword = 0x0002  # quick stop: ramp per 0x605A = 2, then disabled
+            wait_for(lambda: node.state == "SWITCH ON DISABLED")
+            steps = [t for i, t in enumerate(plant.commands) if not i or plant.commands[i - 1] != t]
+            assert steps[-5:] == [400.0, 300.0, 200.0, 100.0, 0.0]  # 100 ‰ per SYNC
+            network.sync.stop()
+            node.state = "OPERATION ENABLED"  # again, through the state machine
+            assert node.state == "OPERATION ENABLED"
+            pump.call(lambda t_ns: drive.inject_fault(0x4310, t_ns))
+            wait_for(lambda: node.state == "FAULT")  # 0x605E = 0: torque off at once
+            assert plant.torque_permille == 0.0
+        finally:
+            network.sync.stop()
             network.disconnect()
 
 
