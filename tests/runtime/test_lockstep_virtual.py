@@ -12,6 +12,7 @@ from drivers.cia301.error_codes import ErrorCode
 from drivers.cia301.nmt import NmtState
 from drivers.cia402 import DriveState
 from drivers.cia402.reactions import SYNC_LOST_CYCLES
+from sea_hil.errors import DeviceError
 from sea_hil.runtime.clock import SteppedClocks
 from sea_hil.runtime.emulator import EmulatorNode
 from sea_hil.runtime.session import InProcessPair
@@ -147,3 +148,29 @@ def test_controller_heartbeat_loss_quick_stops_the_drive(
     assert emu.plant.command_permille == 0.0
     ramp_ms = (clocks.supervision_ns() - t_stop) / 1e6
     assert ramp_ms <= SYNC_LOST_CYCLES + cfg.safety.current_limit_permille / 100 + 1
+
+
+def test_wrong_drive_identity_stops_bring_up_before_enabling(
+    make_pair: Callable[..., InProcessPair],
+) -> None:
+    cfg = config(**{"can.drive_identity": {"vendor_id": 0x0000029C, "product_code": 0x5EA1}})
+    pair = make_pair(cfg)
+    with pytest.raises(DeviceError, match=r"vendor-ID 0x1018:01 expected 0x0000029C, found 0x0+\b"):
+        pair.node.bring_up()
+    assert pair.emu.drive.state is DriveState.SWITCH_ON_DISABLED
+    assert pair.emu.drive.nmt_state is NmtState.PRE_OPERATIONAL
+
+
+def test_reversed_link_encoder_with_the_direction_bit_still_equals_sim(
+    make_pair: Callable[..., InProcessPair],
+) -> None:
+    """The emulated encoder mounted reversed; bring-up's 0x6000 bit 0 undoes it, bit for bit."""
+    cfg = config(**{"can.encoder_invert_direction": True, "scenario.duration_s": 0.3})
+    pair = make_pair(cfg)
+    res = pair.node.execute()
+    assert res.exit_reason == "completed"
+    assert pair.emu.encoder.mounted_inverted and not pair.emu.encoder.inverted
+    assert repr(res.records) == repr(simulate(cfg).records)
+    assert pair.emu.drive.store.get_int(0x1006) == 1000  # the control period, µs
+    assert pair.emu.drive.store.get_int(0x60C2, 1) == 1
+    assert pair.emu.drive.store.get_int(0x60C2, 2) == -3
