@@ -178,7 +178,9 @@ def test_controller_killed_drive_quick_stops(backend: Backend) -> None:
     lost_after_s = emcy[0].t_s - max(t for t in beats if t < emcy[0].t_s)
     assert lost_after_s <= 0.300 + 0.150 * SLOW  # consumer time 300 ms (+ scheduling)
     state = json.loads(status.stdout)["drive"]["state"]
-    assert state == "QUICK STOP ACTIVE"
+    # 0x605A = 2: the torque ramps to zero on the drive's own clock (no SYNCs from a dead
+    # controller), then the drive is in SWITCH ON DISABLED
+    assert state == "SWITCH ON DISABLED"
 
 
 @pytest.mark.vm_heavy
