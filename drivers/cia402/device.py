@@ -101,6 +101,12 @@ class EmulatedDrive(EmulatedNode):
         self._injected: set[int] = set()
         super().__init__(node_id, load_od(node_id))
 
+    @property
+    def powering(self) -> bool:
+        """The drive powers the motor: OPERATION ENABLED, QUICK STOP ACTIVE, or a stop ramp."""
+        powered_states = (DriveState.OPERATION_ENABLED, DriveState.QUICK_STOP_ACTIVE)
+        return self.state in powered_states or self._ramp is not None
+
     # --- hooks: reset, NMT, SYNC ------------------------------------------------------------
 
     def _on_reset(self) -> None:

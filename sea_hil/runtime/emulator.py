@@ -21,14 +21,13 @@ import can
 from drivers.cia301.bus_io import send_all
 from drivers.cia301.cob_id import FunctionCode
 from drivers.cia301.sync import is_sync_payload
-from drivers.cia402 import DriveState, EmulatedDrive
+from drivers.cia402 import EmulatedDrive
 from drivers.cia406 import EmulatedEncoder
 from sea_hil import build
 from sea_hil.config import Config
 from sea_hil.runtime.plant import EmulatedSea
 
 SYNC_ID = int(FunctionCode.SYNC)  # 0x080
-POWERED = (DriveState.OPERATION_ENABLED, DriveState.QUICK_STOP_ACTIVE)
 
 
 class DeviceFilter(Protocol):
@@ -157,7 +156,7 @@ class EmulatorNode:
 
     def _before_sync(self, t: int) -> None:
         self.stats.syncs += 1
-        if self.drive.state not in POWERED:
+        if not self.drive.powering:
             # brake engaged; the current drops once the drive has been powering the motor
             self.plant.set_target_torque_permille(0.0)
             self.plant.hold(unpowered=self.running)
@@ -170,7 +169,7 @@ class EmulatorNode:
                 self._catch_up(t)
 
     def _after_sync(self, t: int) -> None:
-        if not self.running and self.drive.state in POWERED:
+        if not self.running and self.drive.powering:
             self.running = True  # brake released: this SYNC's sample is the plant's t = 0
             self._t0_ns = t
             self.plant.steps = 0

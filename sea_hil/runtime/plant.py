@@ -1,9 +1,10 @@
 """The SEA model behind the emulated drive and encoder (their DrivePlant and EncoderPlant).
 
 The emulated SEA has a holding brake: the plant is frozen (at rest, holding its own gravity)
-while the drive is not powering the motor (OPERATION ENABLED or QUICK STOP ACTIVE), and
-integrates one control period per step otherwise. The first SYNC at which the drive is
-enabled is the plant's t = 0, so a CAN run and ``sim`` start from the same state.
+while the drive is not powering the motor (``EmulatedDrive.powering``: OPERATION ENABLED,
+QUICK STOP ACTIVE or a stop ramp), and integrates one control period per step otherwise. The
+first SYNC at which the drive is enabled is the plant's t = 0, so a CAN run and ``sim`` start
+from the same state.
 """
 
 from __future__ import annotations

@@ -104,7 +104,9 @@ def test_fault_reaction_option() -> None:
     bench = enabled(250, FAULT_REACTION_OPTION=2)
     bench.drive.inject_fault(0x2310)
     assert bench.drive.state is S.FAULT_REACTION_ACTIVE and bench.plant.torque_permille == 150.0
+    assert bench.drive.powering  # the brake stays released while the torque ramps
     assert ramp(bench, 0x0F, 2) == [(50.0, S.FAULT_REACTION_ACTIVE), (0.0, S.FAULT)]
+    assert not bench.drive.powering
     bench = enabled(250)  # 0x605E default 0: torque off at once, FAULT at the next SYNC
     bench.drive.inject_fault(0x2310)
     assert bench.plant.torque_permille == 0.0
