@@ -5,7 +5,8 @@ Codecs (pure): :mod:`cob_id`, :mod:`nmt`, :mod:`sync`, :mod:`emcy`, :mod:`error_
 :mod:`heartbeat`, :mod:`sdo_client`, :mod:`sdo_server`. Node bases: :mod:`host_node`
 (controller's view), :mod:`device_node` (emulated device) on an :mod:`object_store`; both sort
 received frames by one rule, :mod:`routing`.
-Bus I/O (bring-up only, may block): :mod:`bus_sdo`, :mod:`bringup`, :mod:`bus_io`.
+Bus I/O (bring-up only, may block): :mod:`bus_sdo`, :mod:`bringup` (with the expected
+0x1018 of a node in :mod:`identity`), :mod:`bus_io`.
 """
 
 from drivers.cia301.bringup import DeviceIdentity, SdoExpect, SdoWrite, run_steps, send_nmt
