@@ -200,6 +200,15 @@ class ScenarioConfig:
 
 
 @dataclass(frozen=True)
+class IdentityConfig:
+    """0x1018 a device must report, else bring-up refuses it (exit 3); null: any value."""
+
+    vendor_id: int | None = _f(None, lo=0, hi=2**32 - 1)
+    product_code: int | None = _f(None, lo=0, hi=2**32 - 1)
+    revision: int | None = _f(None, lo=0, hi=2**32 - 1)
+
+
+@dataclass(frozen=True)
 class CanConfig:
     """CANopen node ids and timing (defaults: ARCHITECTURE.md, "CAN object map")."""
 
@@ -214,6 +223,12 @@ class CanConfig:
     # drivers/ (cia402/sea_drive.eds, cia406/link_encoder.eds). The host plans its PDOs from them.
     drive_eds: str | None = None
     encoder_eds: str | None = None
+    drive_identity: IdentityConfig = field(default_factory=IdentityConfig)
+    encoder_identity: IdentityConfig = field(default_factory=IdentityConfig)
+    # 0x6000 bit 0: the link encoder counts against the link's positive direction (mounting)
+    encoder_invert_direction: bool = False
+    # 0x6003 at bring-up: the link position then reads this (the link zero); null: no preset
+    encoder_preset_increments: int | None = _f(None, lo=-(2**31), hi=2**31 - 1)
 
 
 DEFAULT_BITRATE = 1_000_000  # bit/s: what a bus gets, and bus-load figures assume, unless set
