@@ -1,14 +1,17 @@
 """Bring-up building blocks: configuration as a list of SDO steps, run over a blocking client.
 
 The steps are plain values (:class:`SdoWrite`, :class:`SdoExpect`) derived from the EDS, so a
-configuration can be printed, byte-tested and run against any CiA 301 server.
+configuration can be printed, byte-tested and run against any CiA 301 server. Every write is
+read back (``SdoWrite.verify``); an ``optional`` step is skipped on a node that lacks the
+object.
 
-An optional object counts as absent (:func:`read_optional`) under the abort codes real stacks
-answer for it: 0x06020000 object does not exist, 0x06090011 sub-index does not exist,
-0x060A0023 (CiA 301: "resource not available"; python-canopen's ``LocalNode`` answers it for an
-object described without a value, e.g. a device name without default) and 0x08000024 no data
-available (e.g. CANopenNode for an empty object). Not 0x08000000 general error: it says the
-device failed to answer, and taking that as "absent" would hide a fault.
+An optional object counts as absent (:func:`read_optional`, an ``optional`` step) under the
+abort codes real stacks answer for it (:data:`ABSENT_CODES`): 0x06020000 object does not exist,
+0x06090011 sub-index does not exist, 0x060A0023 (CiA 301: "resource not available";
+python-canopen's ``LocalNode`` answers it for an object described without a value, e.g. a device
+name without default) and 0x08000024 no data available (e.g. CANopenNode for an empty object).
+Not 0x08000000 general error: it says the device failed to answer, and taking that as "absent"
+would hide a fault.
 """
 
 from __future__ import annotations
@@ -17,6 +20,7 @@ from dataclasses import dataclass
 from typing import Protocol
 
 import can
+from canopen.objectdictionary import ObjectDictionary
 
 from drivers.cia301.bus_io import send_all
 from drivers.cia301.nmt import NmtCommand, make_nmt
@@ -44,12 +48,14 @@ class SdoAccess(Protocol):
 
 @dataclass(frozen=True, slots=True)
 class SdoWrite:
-    """Write ``value`` to ``index:subindex``."""
+    """Write ``value`` to ``index:subindex``, then (``verify``) read it back and require it."""
 
     index: int
     subindex: int
     value: Value
     note: str = ""
+    verify: bool = True
+    optional: bool = False  # a node without the object skips the step
 
 
 @dataclass(frozen=True, slots=True)
@@ -60,6 +66,7 @@ class SdoExpect:
     subindex: int
     expected: Value
     note: str = ""
+    optional: bool = False  # a node without the object skips the step
 
 
 SdoStep = SdoWrite | SdoExpect
@@ -82,20 +89,20 @@ class DeviceIdentity:
         return self.device_type & 0xFFFF
 
 
-#: Abort codes under which an optional object is taken as absent (see the module docstring).
-ABSENT = frozenset(
+#: Abort codes by which a node says it lacks an object (see the module docstring).
+ABSENT_CODES = frozenset(
     (AbortCode.NO_OBJECT, AbortCode.NO_SUBINDEX, AbortCode.RESOURCE_NOT_AVAILABLE,
      AbortCode.NO_DATA)
 )  # fmt: skip
 
 
 def read_optional(sdo: SdoAccess, index: int, subindex: int = 0) -> Value | None:
-    """Read an optional object; None if the node answers with an :data:`ABSENT` code.
+    """Read an optional object; None if the node answers with an :data:`ABSENT_CODES` code.
     Raises what ``SdoAccess.read`` raises otherwise."""
     try:
         return sdo.read(index, subindex)
     except SdoAborted as exc:
-        if exc.code in ABSENT:
+        if exc.code in ABSENT_CODES:
             return None
         raise
 
@@ -142,6 +149,11 @@ def heartbeat_steps(
     return tuple(steps)
 
 
+def steps_in_dictionary(steps: tuple[SdoStep, ...], od: ObjectDictionary) -> tuple[SdoStep, ...]:
+    """``steps`` without the optional ones whose object ``od`` lacks (a device without it)."""
+    return tuple(step for step in steps if not step.optional or step.index in od)
+
+
 def run_steps(sdo: SdoAccess, steps: tuple[SdoStep, ...]) -> None:
     """Execute ``steps`` in order.
 
@@ -149,18 +161,30 @@ def run_steps(sdo: SdoAccess, steps: tuple[SdoStep, ...]) -> None:
     read-back differs, ``NodeTimeout`` if it does not answer, ``BusIoError`` on bus failure.
     """
     for step in steps:
-        if isinstance(step, SdoWrite):
-            sdo.write(step.index, step.subindex, step.value)
-            continue
-        value = sdo.read(step.index, step.subindex)
-        if value != step.expected:
-            raise NodeError(
-                f"node {sdo.node_id}: 0x{step.index:04X}:{step.subindex:02X} reads {value!r}, "
-                f"expected {step.expected!r} ({step.note})"
-            )
+        try:
+            if isinstance(step, SdoWrite):
+                sdo.write(step.index, step.subindex, step.value)
+                if step.verify:
+                    _expect(sdo, step.index, step.subindex, step.value, f"read-back, {step.note}")
+            else:
+                _expect(sdo, step.index, step.subindex, step.expected, step.note)
+        except SdoAborted as exc:
+            if not (step.optional and exc.code in ABSENT_CODES):
+                raise
 
 
-def _optional_int(sdo: SdoAccess, index: int, subindex: int) -> int | None:
+def _expect(sdo: SdoAccess, index: int, subindex: int, expected: Value, note: str) -> None:
+    value = sdo.read(index, subindex)
+    if value != expected:
+        raise NodeError(
+            f"node {sdo.node_id}: 0x{index:04X}:{subindex:02X} reads {value!r}, "
+            f"expected {expected!r} ({note})"
+        )
+
+
+def read_optional_int(sdo: SdoAccess, index: int, subindex: int = 0) -> int | None:
+    """An integer object, or None if the node lacks it (:func:`read_optional`) or it is no
+    integer."""
     value = read_optional(sdo, index, subindex)
     return value if isinstance(value, int) else None
 
@@ -176,16 +200,16 @@ def read_identity(sdo: SdoAccess, profile: int) -> DeviceIdentity:
         raise NodeError(f"node {sdo.node_id}: device type {device_type!r} is not CiA {profile}")
     name_value = read_optional(sdo, DEVICE_NAME, 0)
     name = name_value if isinstance(name_value, str) else None
-    vendor = _optional_int(sdo, IDENTITY, 1)
+    vendor = read_optional_int(sdo, IDENTITY, 1)
     if vendor is None:
         raise NodeError(f"node {sdo.node_id}: no identity object 0x1018")
     return DeviceIdentity(
         device_type,
         name,
         vendor,
-        _optional_int(sdo, IDENTITY, 2),
-        _optional_int(sdo, IDENTITY, 3),
-        _optional_int(sdo, IDENTITY, 4),
+        read_optional_int(sdo, IDENTITY, 2),
+        read_optional_int(sdo, IDENTITY, 3),
+        read_optional_int(sdo, IDENTITY, 4),
     )
 
 

@@ -30,6 +30,7 @@ from canopen.objectdictionary import ObjectDictionary
 from drivers.cia301.bringup import DeviceIdentity, send_nmt
 from drivers.cia301.dictionary import load_eds
 from drivers.cia301.heartbeat import HeartbeatProducer
+from drivers.cia301.identity import ExpectedIdentity
 from drivers.cia301.nmt import NmtCommand, NmtState
 from drivers.cia402 import EDS_PATH as DRIVE_EDS
 from drivers.cia402 import DriveHost, DriveSetup, DriveState, DriveTarget, configure_drive
@@ -44,7 +45,7 @@ from drivers.cia406.pdo import encoder_pdos
 from drivers.errors import CanOpenError, EdsError
 from sea_hil import build
 from sea_hil.approach import FirstMotion
-from sea_hil.config import Config
+from sea_hil.config import Config, IdentityConfig
 from sea_hil.cycle import CycleRecord
 from sea_hil.errors import BusError, FeedbackTimeout, driver_errors
 from sea_hil.record.cyclelog import CycleLogger, TimingRecord
@@ -75,8 +76,25 @@ def device_setups(cfg: Config) -> tuple[DriveSetup, EncoderSetup]:
         producer_time_ms=c.heartbeat_period_ms,
         max_current_permille=round(s.current_limit_permille),
         increments_per_rev=cfg.encoders.motor_increments_per_rev,
+        cycle_period_us=round(cfg.controller.period_s * 1e6),
+        expected_identity=expected_identity(c.drive_identity),
+        torque_constant_nm_per_permille=cfg.plant.torque_constant_nm_per_permille,
     )
-    return drive, EncoderSetup(cfg.encoders.link_increments_per_rev, c.heartbeat_period_ms)
+    encoder = EncoderSetup(
+        cfg.encoders.link_increments_per_rev,
+        c.heartbeat_period_ms,
+        invert_direction=c.encoder_invert_direction,
+        preset_increments=c.encoder_preset_increments,
+        expected_identity=expected_identity(c.encoder_identity),
+    )
+    return drive, encoder
+
+
+def expected_identity(cfg: IdentityConfig) -> ExpectedIdentity | None:
+    """The 0x1018 check a ``can.*_identity`` section asks for; None when it sets nothing."""
+    if cfg.vendor_id is None and cfg.product_code is None and cfg.revision is None:
+        return None
+    return ExpectedIdentity(cfg.vendor_id, cfg.product_code, cfg.revision)
 
 
 @dataclass(frozen=True)
@@ -459,3 +477,4 @@ class ControllerNode:
                 gc.enable()
                 gc.unfreeze()
             self.bring_down()
+

@@ -23,7 +23,9 @@ from drivers.cia301.bringup import (
     SdoStep,
     SdoWrite,
     read_identity,
+    read_optional,
     send_nmt,
+    steps_in_dictionary,
 )
 from drivers.cia301.nmt import NmtCommand
 from drivers.cia402 import DriveState, Obj, drive_configuration, state_of
@@ -105,15 +107,17 @@ def survey(node: ControllerNode) -> Reading:
 
 
 def read_back(sdo: SdoAccess, steps: tuple[SdoStep, ...]) -> list[dict[str, Any]]:
-    """Read every object ``steps`` wrote (its last value) and compare; raises DeviceError on
-    the first that differs."""
+    """Read every object ``steps`` wrote (its last value; an optional one the node lacks is
+    left out) and compare; raises DeviceError on the first that differs."""
     final: dict[tuple[int, int], SdoWrite] = {}
     for step in steps:
         if isinstance(step, SdoWrite):
             final[(step.index, step.subindex)] = step
     out = []
     for (index, sub), step in final.items():
-        value = sdo.read(index, sub)
+        value = read_optional(sdo, index, sub) if step.optional else sdo.read(index, sub)
+        if value is None:
+            continue  # an optional object the node lacks (bring-up skipped it too)
         where = f"0x{index:04X}:{sub:02X}"
         if value != step.value:
             raise DeviceError(f"node {sdo.node_id}: {where} reads back {value!r}, "
@@ -128,8 +132,10 @@ def dry_run(node: ControllerNode) -> DryRun:
     node.configure()
     d, e = _sdo(node)
     drive_setup, encoder_setup = device_setups(node.cfg)
-    checked = read_back(d, drive_configuration(drive_setup))
-    checked += read_back(e, encoder_configuration(encoder_setup))
+    drive_steps = drive_configuration(drive_setup, node.drive.pdos)
+    encoder_steps = encoder_configuration(encoder_setup, node.encoder.pdos)
+    checked = read_back(d, steps_in_dictionary(drive_steps, node.drive_od))
+    checked += read_back(e, steps_in_dictionary(encoder_steps, node.encoder_od))
     ids = node.result.identities
     result = DryRun(_read(node, ids["drive"], ids["encoder"]), checked)
     try:

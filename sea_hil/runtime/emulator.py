@@ -21,14 +21,13 @@ import can
 from drivers.cia301.bus_io import send_all
 from drivers.cia301.cob_id import FunctionCode
 from drivers.cia301.sync import is_sync_payload
-from drivers.cia402 import DriveState, EmulatedDrive
+from drivers.cia402 import EmulatedDrive
 from drivers.cia406 import EmulatedEncoder
 from sea_hil import build
 from sea_hil.config import Config
 from sea_hil.runtime.plant import EmulatedSea
 
 SYNC_ID = int(FunctionCode.SYNC)  # 0x080
-POWERED = (DriveState.OPERATION_ENABLED, DriveState.QUICK_STOP_ACTIVE)
 
 
 class DeviceFilter(Protocol):
@@ -72,11 +71,13 @@ class PlantEmulator:
             self.plant,
             cfg.can.drive_node,
             increments_per_rev=cfg.encoders.motor_increments_per_rev,
+            rated_torque_mnm=round(cfg.plant.torque_constant_nm_per_permille * 1e6),  # 0x6076
         )
         self.encoder = EmulatedEncoder(
             self.plant,
             cfg.can.encoder_node,
             increments_per_rev=cfg.encoders.link_increments_per_rev,
+            mounted_inverted=cfg.can.encoder_invert_direction,  # bring-up's 0x6000 undoes it
         )
         self.devices = (self.drive, self.encoder)
         self.stats = EmulatorStats()
@@ -155,7 +156,7 @@ class PlantEmulator:
 
     def _before_sync(self, t: int) -> None:
         self.stats.syncs += 1
-        if self.drive.state not in POWERED:
+        if not self.drive.powering:
             # brake engaged; the current drops once the drive has been powering the motor
             self.plant.set_target_torque_permille(0.0)
             self.plant.hold(unpowered=self.running)
@@ -168,7 +169,7 @@ class PlantEmulator:
                 self._catch_up(t)
 
     def _after_sync(self, t: int) -> None:
-        if not self.running and self.drive.state in POWERED:
+        if not self.running and self.drive.powering:
             self.running = True  # brake released: this SYNC's sample is the plant's t = 0
             self._t0_ns = t
             self.plant.steps = 0

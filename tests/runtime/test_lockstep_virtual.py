@@ -11,6 +11,8 @@ from helpers import config, keep_records
 from drivers.cia301.error_codes import ErrorCode
 from drivers.cia301.nmt import NmtState
 from drivers.cia402 import DriveState
+from drivers.cia402.reactions import SYNC_LOST_CYCLES
+from sea_hil.errors import DeviceError
 from sea_hil.runtime.clock import SteppedClocks
 from sea_hil.runtime.emulator import PlantEmulator
 from sea_hil.runtime.session import InProcessPair
@@ -139,4 +141,41 @@ def test_controller_heartbeat_loss_quick_stops_the_drive(
     assert timeout_ms - cfg.can.heartbeat_period_ms <= lost_after_ms <= timeout_ms + 1
     emcy = [m for m in sent if m.arbitration_id == 0x80 + cfg.can.drive_node]
     assert emcy and int.from_bytes(emcy[0].data[0:2], "little") == 0x8130
+    # 0x605A = 2: no SYNCs come, so the torque ramps down on the drive's own clock (after
+    # SYNC_LOST_CYCLES periods, at 0x6087 = 100 ‰/ms), then SWITCH ON DISABLED
+    t_stop = clocks.supervision_ns()
+    while emu.drive.state is DriveState.QUICK_STOP_ACTIVE and (
+        clocks.supervision_ns() - t_stop < 1e9
+    ):
+        clocks.advance(1_000_000)
+        emu.tick()
+    assert emu.drive.state is DriveState.SWITCH_ON_DISABLED
     assert emu.plant.command_permille == 0.0
+    ramp_ms = (clocks.supervision_ns() - t_stop) / 1e6
+    assert ramp_ms <= SYNC_LOST_CYCLES + cfg.safety.current_limit_permille / 100 + 1
+
+
+def test_wrong_drive_identity_stops_bring_up_before_enabling(
+    make_pair: Callable[..., InProcessPair],
+) -> None:
+    cfg = config(**{"can.drive_identity": {"vendor_id": 0x0000029C, "product_code": 0x5EA1}})
+    pair = make_pair(cfg)
+    with pytest.raises(DeviceError, match=r"vendor-ID 0x1018:01 expected 0x0000029C, found 0x0+\b"):
+        pair.node.bring_up()
+    assert pair.emu.drive.state is DriveState.SWITCH_ON_DISABLED
+    assert pair.emu.drive.nmt_state is NmtState.PRE_OPERATIONAL
+
+
+def test_reversed_link_encoder_with_the_direction_bit_still_equals_sim(
+    make_pair: Callable[..., InProcessPair],
+) -> None:
+    """The emulated encoder mounted reversed; bring-up's 0x6000 bit 0 undoes it, bit for bit."""
+    cfg = config(**{"can.encoder_invert_direction": True, "scenario.duration_s": 0.3})
+    pair = make_pair(cfg)
+    res = pair.node.execute()
+    assert res.exit_reason == "completed"
+    assert pair.emu.encoder.mounted_inverted and not pair.emu.encoder.inverted
+    assert repr(res.records) == repr(simulate(cfg).records)
+    assert pair.emu.drive.store.get_int(0x1006) == 1000  # the control period, µs
+    assert pair.emu.drive.store.get_int(0x60C2, 1) == 1
+    assert pair.emu.drive.store.get_int(0x60C2, 2) == -3
