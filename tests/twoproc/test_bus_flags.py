@@ -74,11 +74,14 @@ def test_no_bus_named_exits_2(backend: Backend, home: Path) -> None:
 def test_no_rt_realtime_text_run_exits_0(backend: Backend, home: Path, tmp_path: Path) -> None:
     """As test_realtime_1khz_for_10_s: a shared machine stalls processes for tens of ms, so
     the limits on timing are loose and the collision monitor is off (this test is about the
-    exit, not the timing)."""
+    exit, not the timing). The link-speed trip is raised out of reach too: once, under a load
+    average of 5, a period error of 8.4 ms made the speed estimate (backward differences over
+    the stall) trip it; the estimator for jittered samples is issue 14's."""
     if IN_VM:
         pytest.skip("real time is not meaningful under QEMU's software emulation")
     cfg = write_config(
         tmp_path, "safety:\n  deadline_tolerance_us: 100000\n  realtime_stale_feedback_ms: 500\n"
+        "  max_link_speed_dps: 100000\n"
         "collision:\n  enabled: false\ncan:\n  heartbeat_timeout_ms: 2000\n",
     )
     emu = backend.emulate("--no-rt", "--config", cfg)
