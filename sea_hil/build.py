@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import math
+from collections.abc import Sequence
 
 from sea_hil.approach import FirstMotion, first_motion
 from sea_hil.config import Config
@@ -10,12 +11,14 @@ from sea_hil.control.base import Controller, NominalPlant, Timing
 from sea_hil.control.l1rrc import L1Params, L1RrcController
 from sea_hil.control.rrc import RrcController
 from sea_hil.cycle import ControlCycle
+from sea_hil.errors import UsageError
 from sea_hil.model.schedule import ScheduledSeaModel
 from sea_hil.model.sea import SeaModel, SeaParams
 from sea_hil.safety.collision import CollisionMonitor, CollisionParams, Detector
 from sea_hil.safety.guard import Guard
 from sea_hil.safety.limiter import CurrentLimiter
 from sea_hil.safety.watchdog import Watchdog, WatchdogLimits
+from sea_hil.sampling import SampleSchedule
 from sea_hil.trajectory import Reference, reference, start_rad
 
 
@@ -85,6 +88,21 @@ def make_model(cfg: Config) -> SeaModel:
     )
     model.reset(model.static_state(math.radians(cfg.plant.initial_position_deg)))
     return model
+
+
+def make_schedule(cfg: Config, replay_errors_ns: Sequence[int] = ()) -> SampleSchedule:
+    """The sample schedule of ``cfg``'s timing faults (``sea_hil.sampling``); nominal without.
+
+    ``jitter=replay:PATH`` needs the recorded wake-up errors (``replay_errors_ns``, ns);
+    without them it is a UsageError.
+    """
+    schedule = SampleSchedule(
+        round(cfg.controller.period_s * 1e9), cfg.faults.plan, cfg.faults.seed, replay_errors_ns
+    )
+    if schedule.replays and not replay_errors_ns:
+        raise UsageError(f"{schedule.replays[0].path}: jitter=replay needs the errors of "
+                         f"that log's /sea/timing, read by the caller")  # fmt: skip
+    return schedule
 
 
 def make_guard(cfg: Config, realtime: bool = False) -> Guard:

@@ -22,11 +22,23 @@ item                side      effect
 ``enobufs=P``       host      each send fails with ENOBUFS (``can.CanOperationError``) with
                               probability P (``enobufs=1@T+D``: the TX queue full for D)
 ``rxerror@T``       host      receiving raises ``can.CanOperationError`` (bus off) from T
+``jitter=DIST:X``   timing    each sample time is off its k·T: ``normal:S``, a Gaussian of
+                              σ = S µs (``uniform:M``: uniform in ±M µs;
+                              ``replay:PATH.mcap``: the wake-up errors of a recorded
+                              real-time run's ``/sea/timing``)
+``stall=D@T``       timing    the controller stalls D ms at T: no SYNC, no RPDO, stale cycles
+                              (``stall=D:P``: a stall starts at each cycle with probability P)
+``syncloss=P``      timing    the controller skips a SYNC with probability P (``@T+D``: all
+                              in the window; ``syncloss@T+D`` means P = 1): a stale cycle
 ``seed=N``          all       the seed (default ``faults.seed``)
 ==================  ========  ================================================================
 
-``sim`` applies the plant side; ``emulate`` the plant and device sides; ``run`` the host side;
-an in-process run (``demo``, tests) all of them. The config loader parses the spec once
+``sim`` applies the plant and timing sides; ``emulate`` the plant, device and timing sides;
+``run`` the host and timing sides; an in-process run (``demo``, tests) all of them. The timing
+side acts on both nodes at once (the controller's sample times and the plant's step), from one
+schedule (``sea_hil.sampling``) both compute from the spec and its seed, so a lockstep run
+with timing faults still equals ``sim`` bit for bit; jitter is clipped to ±0.45·T so samples
+stay in order. The config loader parses the spec once
 (``FaultsConfig.plan``); the plant side is the model :func:`sea_hil.build.make_model` builds
 (``sea_hil.model.schedule`` for load changes), so ``sim`` and the emulator see the same plant;
 the device and host sides live in ``sea_hil.runtime.inject``, wired in by the session.
@@ -56,10 +68,24 @@ class Side(enum.Enum):
     PLANT = "plant"
     DEVICE = "device"
     HOST = "host"
+    TIMING = "timing"  # last: the other sides keep their seeds
 
 
-ValueKind = Literal["float", "int", "node", "sensor", "wall", "code", "none"]
-InjectionValue = float | int | str | tuple[float, float] | None
+ValueKind = Literal[
+    "float", "int", "node", "sensor", "wall", "code", "none", "jitter", "stall", "prob"
+]
+
+
+@dataclass(frozen=True)
+class Jitter:
+    """The value of ``jitter=``: a distribution of the sample-time error, or a replay."""
+
+    distribution: Literal["normal", "uniform", "replay"]
+    amount_us: float = 0.0  # σ (normal) or the bound (uniform), µs; 0 for a replay
+    path: str = ""  # the MCAP of a replay
+
+
+InjectionValue = float | int | str | tuple[float, float] | Jitter | None
 
 
 @dataclass(frozen=True)
@@ -81,6 +107,9 @@ KINDS: dict[str, _Kind] = {
     "hbstop": _Kind(Side.DEVICE, "node", needs_time=True),
     "enobufs": _Kind(Side.HOST, "float"),
     "rxerror": _Kind(Side.HOST, "none", needs_time=True),
+    "jitter": _Kind(Side.TIMING, "jitter", window=False),
+    "stall": _Kind(Side.TIMING, "stall"),
+    "syncloss": _Kind(Side.TIMING, "prob"),
 }
 
 _HELP = {
@@ -94,6 +123,9 @@ _HELP = {
     "hbstop": "hbstop=drive|encoder@T",
     "enobufs": "enobufs=PROBABILITY",
     "rxerror": "rxerror@T",
+    "jitter": "jitter=normal:SIGMA_US|uniform:MAX_US|replay:PATH.mcap",
+    "stall": "stall=D_MS@T or stall=D_MS:PROBABILITY",
+    "syncloss": "syncloss=PROBABILITY or syncloss@T+D",
 }
 
 # where each side's items can be applied (the words of check_sides)
@@ -101,6 +133,7 @@ _WHERE = {
     Side.PLANT: "sim or emulate",
     Side.DEVICE: "emulate (or an in-process demo)",
     Side.HOST: "run (or an in-process demo)",
+    Side.TIMING: "sim, emulate or run (or an in-process demo)",
 }
 
 
@@ -207,7 +240,44 @@ def _wall_value(text: str, item: str) -> tuple[float, float]:
     return (deg, ke)
 
 
+def _jitter_value(text: str, item: str) -> Jitter:
+    dist, sep, rest = text.partition(":")
+    if not sep or not rest.strip():
+        raise InjectionSpecError(f"{item!r}: jitter needs a value ({_HELP['jitter']})")
+    rest = rest.strip()
+    if dist == "replay":
+        if not rest.endswith(".mcap"):
+            raise InjectionSpecError(f"{item!r}: jitter=replay takes a recorded run's .mcap")
+        return Jitter("replay", 0.0, rest)
+    if dist not in ("normal", "uniform"):
+        raise InjectionSpecError(f"{item!r}: jitter takes normal, uniform or replay")
+    amount = _number(rest, item)
+    if not 0.0 <= amount <= 1e5:
+        raise InjectionSpecError(f"{item!r}: jitter is 0..100000 µs")
+    return Jitter("normal" if dist == "normal" else "uniform", amount)
+
+
+def _stall_value(text: str, item: str) -> tuple[float, float]:
+    ms_text, sep, p_text = text.partition(":")
+    ms = _number(ms_text, item)
+    if not 0.0 < ms <= 10_000.0:
+        raise InjectionSpecError(f"{item!r}: a stall lasts 0..10000 ms")
+    p = _number(p_text, item) if sep else 0.0
+    if not 0.0 <= p <= 1.0:
+        raise InjectionSpecError(f"{item!r}: stall is a probability in [0, 1]")
+    return (ms, p)
+
+
 def _value(name: str, kind: _Kind, text: str | None, item: str) -> InjectionValue:
+    if kind.value == "jitter" and text is not None and text.strip():
+        return _jitter_value(text.strip(), item)
+    if kind.value == "stall" and text is not None and text.strip():
+        return _stall_value(text.strip(), item)
+    if kind.value == "prob" and text is not None and text.strip():
+        x = _number(text.strip(), item)
+        if not 0.0 <= x <= 1.0:
+            raise InjectionSpecError(f"{item!r}: {name} is a probability in [0, 1]")
+        return x
     if kind.value == "none":
         if text is not None:
             raise InjectionSpecError(f"{item!r}: {name} takes no value")
@@ -276,6 +346,19 @@ def _window(name: str, kind: _Kind, when: str, item: str) -> tuple[float, float 
     return start, duration
 
 
+def _check_stall(
+    value: InjectionValue, timed: str, duration: float | None, item: str
+) -> None:
+    """``stall=D@T`` (one stall) or ``stall=D:P`` (a rate, optionally in a window)."""
+    if not isinstance(value, tuple) or value[1] != 0.0:
+        return
+    if not timed:
+        raise InjectionSpecError(f"{item!r}: stall needs a time or a probability, "
+                                 f"{_HELP['stall']}")  # fmt: skip
+    if duration is not None:
+        raise InjectionSpecError(f"{item!r}: a single stall takes @T only")
+
+
 def parse_plan(spec: str) -> InjectionPlan:
     """Parse a spec (see the module docstring); "" is the empty plan. Raises InjectionSpecError."""
     items: list[Injection] = []
@@ -294,12 +377,17 @@ def parse_plan(spec: str) -> InjectionPlan:
         if kind is None:
             known = ", ".join([*KINDS, "seed"])
             raise InjectionSpecError(f"{item!r}: unknown fault {name!r} (known: {known})")
-        value = _value(name, kind, value_text if eq else None, item)
+        if name == "syncloss" and not eq and at:
+            value: InjectionValue = 1.0  # syncloss@T+D: every SYNC of the window
+        else:
+            value = _value(name, kind, value_text if eq else None, item)
         start: float | None = None
         duration: float | None = None
         if at:
             start, duration = _window(name, kind, when, item)
         elif kind.needs_time:
             raise InjectionSpecError(f"{item!r}: {name} needs a time, {_HELP[name]}")
+        if name == "stall":
+            _check_stall(value, at, duration, item)
         items.append(Injection(name, value, start, duration, item))
     return InjectionPlan(tuple(items), seed)

@@ -22,7 +22,9 @@ from sea_hil.config import Config
 from sea_hil.cycle import CycleRecord
 from sea_hil.metrics import StepSpec, run_metrics
 from sea_hil.model.encoder import quantise
+from sea_hil.model.sea import SeaModel
 from sea_hil.safety.guard import Health
+from sea_hil.sampling import SampleSchedule, Slot
 from sea_hil.trajectory import start_rad
 
 
@@ -82,6 +84,9 @@ def result_metrics(
 
 def simulate(cfg: Config, on_cycle: Callable[[CycleRecord], None] | None = None) -> SimResult:
     """Run the scenario of ``cfg`` for its duration; returns every cycle's record."""
+    schedule = build.make_schedule(cfg)
+    if not schedule.nominal:
+        return _simulate_scheduled(cfg, schedule, on_cycle)
     model = build.make_model(cfg)
     period_s = cfg.controller.period_s
     cycle = build.make_cycle(cfg)
@@ -100,11 +105,63 @@ def simulate(cfg: Config, on_cycle: Callable[[CycleRecord], None] | None = None)
             float(round(s.current_permille)),  # the drive reports whole ‰
             healthy,
         )
-        result.records.append(rec)
-        result.contact_torque_nm.append(model.contact_torque_nm(s.q_rad, s.dq_rad_s))
-        result.true_dq_rad_s.append(s.dq_rad_s)
-        if on_cycle is not None:
-            on_cycle(rec)
+        _keep(result, model, rec, on_cycle)
         pending.append(float(round(rec.safe.current_permille)))  # RPDO carries whole ‰
         model.step(pending.popleft())
+    return result
+
+
+def _keep(
+    result: SimResult,
+    model: SeaModel,
+    rec: CycleRecord,
+    on_cycle: Callable[[CycleRecord], None] | None,
+) -> None:
+    s = model.state
+    result.records.append(rec)
+    result.contact_torque_nm.append(model.contact_torque_nm(s.q_rad, s.dq_rad_s))
+    result.true_dq_rad_s.append(s.dq_rad_s)
+    if on_cycle is not None:
+        on_cycle(rec)
+
+
+def _simulate_scheduled(
+    cfg: Config, schedule: SampleSchedule, on_cycle: Callable[[CycleRecord], None] | None
+) -> SimResult:
+    """``simulate`` with timing faults: samples at the schedule's times, and the plant
+    integrated between two SYNCs with the command the drive latched at the earlier one (the
+    last RPDO before it: a later RPDO overwrites an unapplied one, as on the bus).
+
+    The drive applies at each SYNC the RPDO ``actuation_delay_cycles`` RPDOs back.
+    """
+    model = build.make_model(cfg)
+    period_ns = round(cfg.controller.period_s * 1e9)
+    cycle = build.make_cycle(cfg)
+    n_link, n_motor = cfg.encoders.link_increments_per_rev, cfg.encoders.motor_increments_per_rev
+    delay = cfg.controller.actuation_delay_cycles
+    pending: deque[float] = deque([0.0] * delay, maxlen=max(delay, 1))
+    applied, last_sync_ns = 0.0, 0
+    result = SimResult(cfg)
+    health = {Slot.NORMAL: Health(), Slot.NO_SYNC: Health(fresh=False),
+              Slot.STALLED: Health(fresh=False, sample_owed=False)}  # fmt: skip
+    n = round(cfg.scenario.duration_s / cfg.controller.period_s)
+    for k in range(n):
+        t_ns, slot = schedule.cycle(k)
+        if slot is Slot.NORMAL:
+            if k:
+                gap = t_ns - last_sync_ns
+                model.step(applied, None if gap == period_ns else gap * 1e-9)
+            last_sync_ns = t_ns
+            if delay:
+                applied = pending.popleft()
+        s = model.state
+        rec = cycle.step(k, quantise(s.q_rad, n_link), quantise(s.theta_rad, n_motor),
+                         float(round(s.current_permille)), health[slot], t_ns)  # fmt: skip
+        _keep(result, model, rec, on_cycle)
+        if slot is not Slot.STALLED:
+            sent = float(round(rec.safe.current_permille))
+            if delay:
+                pending.append(sent)
+            elif slot is Slot.NORMAL:
+                applied = sent
     return result

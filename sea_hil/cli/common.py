@@ -58,7 +58,8 @@ def add_faults_arg(p: argparse.ArgumentParser, sides: str) -> None:
 
 def check_faults(cfg: Config, command: str) -> None:
     """Exit 2 for faults this command cannot apply (they belong to another process)."""
-    sides = {"sim": (Side.PLANT,), "emulate": (Side.PLANT, Side.DEVICE), "run": (Side.HOST,)}
+    sides = {"sim": (Side.PLANT, Side.TIMING), "emulate": (Side.PLANT, Side.DEVICE, Side.TIMING),
+             "run": (Side.HOST, Side.TIMING)}  # fmt: skip
     cfg.faults.plan.check_sides(sides[command], f"sea-hil {command}")
 
 
