@@ -169,11 +169,13 @@ class ControlCycle:
         self.phase = Phase.SCENARIO
         self.motion: FirstMotion | None = None
         self.scenario_t0_ns = 0  # sample time of the scenario's t = 0, ns since the run's start
+        self._prev_t_ns: int | None = None  # the previous cycle's sample time
 
     def reset(self) -> None:
         self.controller.reset()
         self.guard.reset()
         self._last_torque = 0.0
+        self._prev_t_ns = None
         self.phase, self.motion, self.scenario_t0_ns = Phase.SCENARIO, None, 0
 
     def begin(self, motion: FirstMotion, q_rad: float, theta_rad: float) -> None:
@@ -195,6 +197,14 @@ class ControlCycle:
             self.controller.reset(at=(q_rad, theta_rad))
         return self.reference((t_ns - self.scenario_t0_ns) * 1e-9)
 
+    def _interval_s(self, t_ns: int) -> float | None:
+        """The time since the previous cycle's sample, s, for what integrates over a cycle
+        (None: exactly the period, or the first cycle; the laws then use their T_s)."""
+        prev, self._prev_t_ns = self._prev_t_ns, t_ns
+        if prev is None or t_ns - prev == self.period_ns:
+            return None
+        return max(t_ns - prev, 1) * 1e-9
+
     def step(
         self,
         k: int,
@@ -210,6 +220,7 @@ class ControlCycle:
         """
         if t_ns is None:
             t_ns = k * self.period_ns  # lockstep and sim: exact sample times
+        dt_s = self._interval_s(t_ns)
         if health.fresh:
             self._held = (q_rad, theta_rad)
         else:
@@ -221,9 +232,9 @@ class ControlCycle:
         obs = Observation(
             t_ns, q_rad, theta_rad, q_d, current_permille, self._last_torque, health.fresh
         )
-        cmd = self.controller.step(obs)
+        cmd = self.controller.step(obs, dt_s)
         estimates = self.controller.estimates()
-        safe = self.guard.apply(cmd, obs, health, estimates)
+        safe = self.guard.apply(cmd, obs, health, estimates, dt_s)
         self._last_torque = safe.torque_nm
         return CycleRecord(
             k,

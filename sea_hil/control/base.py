@@ -57,6 +57,7 @@ class Controller(ABC):
         )
         self._period_ns = round(timing.period_s * 1e9)
         self._prev_t_ns: int | None = None
+        self.step_dt_s: float | None = None  # this step's interval (``step``), for the laws
         self._torque_history: deque[float] = deque(
             [0.0] * timing.actuation_delay_cycles, maxlen=timing.actuation_delay_cycles or None
         )
@@ -80,8 +81,14 @@ class Controller(ABC):
         self._torque_history = deque([spring_nm] * n, maxlen=n or None)
         self._reset_law(at)
 
-    def step(self, obs: Observation) -> TorqueRequest:
-        """One control period: observation at sample k → motor torque command (N·m)."""
+    def step(self, obs: Observation, dt_s: float | None = None) -> TorqueRequest:
+        """One control period: observation at sample k → motor torque command (N·m).
+
+        ``dt_s``: the time since the previous step when it is not the period (jittered or
+        stalled samples, s; ``ControlCycle`` computes it once per cycle); None: T_s. The
+        speed estimates difference over the time since the last fresh sample (``obs.t_ns``).
+        """
+        self.step_dt_s = dt_s
         if obs.fresh or self._prev_t_ns is None:
             dt_s = None
             if self._prev_t_ns is not None and obs.t_ns - self._prev_t_ns != self._period_ns:
@@ -98,7 +105,7 @@ class Controller(ABC):
             self._torque_history.append(obs.last_torque_nm)
         else:
             acted = obs.last_torque_nm
-        tau_dob = self._dob.update(acted, dtheta)
+        tau_dob = self._dob.update(acted, dtheta, dt_s)
         u, u1, u2 = self._acceleration(obs, dq, dtheta)
         self._last = self._estimates(dq, dtheta, tau_dob, u1, u2)
         return TorqueRequest(self.plant.motor_inertia_kg_m2 * u + tau_dob)

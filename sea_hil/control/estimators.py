@@ -53,6 +53,7 @@ class DisturbanceObserver:
 
     def __init__(self, motor_inertia_kg_m2: float, bandwidth_rad_s: float, period_s: float):
         self._gJ = bandwidth_rad_s * motor_inertia_kg_m2
+        self._g = bandwidth_rad_s
         self._a = math.exp(-bandwidth_rad_s * period_s)
         self._w = 0.0
         self.estimate_nm = 0.0
@@ -62,8 +63,10 @@ class DisturbanceObserver:
         self._w = estimate_nm
         self.estimate_nm = estimate_nm
 
-    def update(self, torque_nm: float, speed_rad_s: float) -> float:
-        """Advance one period; returns τ̂_DOb (N·m) valid for the next command."""
-        self._w = self._a * self._w + (1.0 - self._a) * (torque_nm + self._gJ * speed_rad_s)
+    def update(self, torque_nm: float, speed_rad_s: float, dt_s: float | None = None) -> float:
+        """Advance one period (or ``dt_s``, s: the pole e^{−g·dt} exact for that interval);
+        returns τ̂_DOb (N·m) valid for the next command."""
+        a = self._a if dt_s is None else math.exp(-self._g * dt_s)
+        self._w = a * self._w + (1.0 - a) * (torque_nm + self._gJ * speed_rad_s)
         self.estimate_nm = self._w - self._gJ * speed_rad_s
         return self.estimate_nm

@@ -13,6 +13,15 @@ Per sample k (T_s = the control period):
 Steps 1–4 are linear in (x̃_k, x̂_k, z_k, x_k, q_d, G(q)), so they are folded at start-up into
 one matrix (``sample_map``): the per-sample path is one 14 × 18 mat-vec.
 
+An interval other than T_s (jittered or stalled samples: ``Controller.step``'s ``dt_s``) is
+known only at the next sample; that step first redoes the previous one's propagation rows
+(z_{k+1}, x̂_{k+1}: the filter's and the predictor's ZOH maps) for the interval that really
+passed, from the stored input vector, then runs as usual. The maps are exact for dt rounded
+to 1 µs (cached, at most ``MAP_CACHE`` of them): the error of one step's propagation is at
+most 0.5 µs·‖A‖ relative, ≤ 5·10⁻⁵ for this plant. The adaptation gain M stays the one of
+T_s (the interval d̂_k is held for is not known at k): x̃ then decays by (dt − T_s)/T_s less
+or more in one step, a first-order error that the next sample corrects.
+
 Gravity compensation (``gravity_compensation=True``, the paper's improved variant): the
 nominal gravity G(q) is fed forward as in RRC, u_g = (K_p/K_f + K_r)·G(q) = 5G(q)/J_a, and
 enters the predictor as a known link-side acceleration d_g = [0, −G(q)/J_a, 0, 0], so the
@@ -34,6 +43,8 @@ from sea_hil.signals import Estimates, Observation
 # rows of the sample map W: d̂, u1, y, z_{k+1}, x̂_{k+1}; columns: x̃, x̂, z, x, q_d, G(q)
 _D, _U1, _Y, _ZN, _XN = slice(0, 4), 4, 5, slice(6, 10), slice(10, 14)
 _XT, _XH, _Z, _X, _QD, _G = slice(0, 4), slice(4, 8), slice(8, 12), slice(12, 16), 16, 17
+_PROPAGATE = slice(6, 14)  # the rows of z_{k+1} and x̂_{k+1}
+MAP_CACHE = 512  # propagation maps kept for off-nominal intervals (1 µs apart)
 
 
 @dataclass(frozen=True)
@@ -71,15 +82,17 @@ class L1RrcController(Controller):
         gravity_input = np.array([0.0, -1.0 / J_a, 0.0, self._gc_gain]) if gc else np.zeros(4)
         predictor = design.zoh(A_m, np.eye(4), T_s)
         self._phi = predictor[1]  # Φ of the predictor (for ``_equilibrium``)
-        self._W = sample_map(
-            K=design.state_feedback(self.gains, K_f),
-            K_g=self.K_g,
-            M=design.adaptation_matrix(A_m, T_s),
-            predictor=predictor,
-            filter_=design.zoh(A_c, B_c, T_s),
-            C_z=C_c,
-            gravity_input=gravity_input,
-        )
+        K, M = design.state_feedback(self.gains, K_f), design.adaptation_matrix(A_m, T_s)
+
+        def map_for(dt_s: float) -> Array:
+            return sample_map(K, self.K_g, M, design.zoh(A_m, np.eye(4), dt_s),
+                              design.zoh(A_c, B_c, dt_s), C_c, gravity_input)  # fmt: skip
+
+        self._map_for = map_for
+        self._W = sample_map(K, self.K_g, M, predictor, design.zoh(A_c, B_c, T_s), C_c,
+                             gravity_input)  # fmt: skip
+        self._propagation: dict[int, Array] = {}  # dt in µs → rows _PROPAGATE of W(dt)
+        self._v_prev: Array | None = None  # the previous step's input vector
         self._x_hat: tuple[float, ...] = (0.0,) * 4
         self._z: tuple[float, ...] = (0.0,) * 4
         self._started = False
@@ -87,6 +100,7 @@ class L1RrcController(Controller):
         self._x_hat_k: tuple[float, ...] = (0.0,) * 4
 
     def _reset_law(self, at: tuple[float, float] | None) -> None:
+        self._v_prev = None
         self._x_hat = (0.0,) * 4
         self._z = (0.0,) * 4
         self._sigma = (0.0,) * 4
@@ -123,10 +137,13 @@ class L1RrcController(Controller):
         if not self._started:
             self._x_hat = x
             self._started = True
+        elif self.step_dt_s is not None and self._v_prev is not None:
+            self._repropagate(self.step_dt_s, self._v_prev)
         x_hat = self._x_hat
         error = (x_hat[0] - x[0], x_hat[1] - x[1], x_hat[2] - x[2], x_hat[3] - x[3])
         grav = self.plant.gravity_nm(obs.q_rad) if self._gc_gain else 0.0
         v = np.array((*error, *x_hat, *self._z, *x, obs.q_d_rad, grav))
+        self._v_prev = v
         out = (self._W @ v).tolist()
         self._sigma = tuple(out[0:4])
         u1, u2 = out[4], -out[5]
@@ -134,6 +151,17 @@ class L1RrcController(Controller):
         self._x_hat_k, self._x_hat = x_hat, tuple(out[10:14])
         u_g = self._gc_gain * grav
         return u1 + u2 + u_g, u1, u2 + u_g
+
+    def _repropagate(self, dt_s: float, v_prev: Array) -> None:
+        """z and x̂ of this sample, propagated from the previous one over ``dt_s`` (s)."""
+        key = max(1, round(dt_s * 1e6))
+        rows = self._propagation.get(key)
+        if rows is None:
+            if len(self._propagation) >= MAP_CACHE:
+                self._propagation.clear()
+            rows = self._propagation[key] = self._map_for(key * 1e-6)[_PROPAGATE]
+        out = (rows @ v_prev).tolist()
+        self._z, self._x_hat = tuple(out[0:4]), tuple(out[4:8])
 
     def _estimates(
         self, dq: float, dtheta: float, tau_dob: float, u1: float, u2: float

@@ -92,9 +92,12 @@ class Guard:
         obs: Observation,
         health: Health,
         estimates: Estimates | None = None,
+        dt_s: float | None = None,
     ) -> SafeCommand:
         """Limit ``cmd`` for this cycle; never raises, whatever the inputs.
 
+        ``dt_s``: the time since the previous cycle when it is not the period (s, from
+        ``ControlCycle``); the current limiter's slew and i²t integrate over it.
         ``estimates``: the controller's, after this cycle's step (the collision monitor reads
         σ̂22 and the link speed from them); None skips collision monitoring this cycle.
         """
@@ -143,9 +146,9 @@ class Guard:
             owed=health.sample_owed,
         )
         if trip is not None:
-            lim = self.limiter.apply(0.0, immediate=True)
+            lim = self.limiter.apply(0.0, immediate=True, dt_s=dt_s)
             return SafeCommand(0.0, 0.0, True, SafetyStatus(trip.reason, trip.detail, lim, coll))
-        lim = self.limiter.apply(request_nm / self._kt, cap_permille=cap)
+        lim = self.limiter.apply(request_nm / self._kt, cap_permille=cap, dt_s=dt_s)
         return SafeCommand(
             lim.permille, lim.permille * self._kt, False, SafetyStatus(None, "", lim, coll)
         )

@@ -40,6 +40,8 @@ class CurrentLimiter:
         derated_permille: float,
     ) -> None:
         self.limit_permille = limit_permille
+        self._slew = slew_permille_per_s
+        self._tau = time_constant_s
         self._max_step = slew_permille_per_s * period_s
         self._a = math.exp(-period_s / time_constant_s)
         self._cont2 = continuous_permille**2
@@ -54,10 +56,16 @@ class CurrentLimiter:
         self._derated = False
 
     def apply(
-        self, request_permille: float, immediate: bool = False, cap_permille: float | None = None
+        self,
+        request_permille: float,
+        immediate: bool = False,
+        cap_permille: float | None = None,
+        dt_s: float | None = None,
     ) -> LimitedCurrent:
         """Limit one request; the i²t state integrates the current actually commanded.
 
+        ``dt_s``: the time since the previous call when it is not the period (s): the slew
+        step and the i²t decay (exact, e^{−dt/τ}) then use it.
         ``immediate`` skips the slew limit (used to cut the current to zero on a fault).
         ``cap_permille`` lowers the limit for this cycle (the collision reaction); the cut
         to it is immediate, like a fault's.
@@ -73,12 +81,14 @@ class CurrentLimiter:
             limit = min(limit, max(0.0, cap_permille) if math.isfinite(cap_permille) else 0.0)
         clamped = abs(req) > limit
         target = max(-limit, min(limit, req))
-        lo, hi = self._out - self._max_step, self._out + self._max_step
+        step = self._max_step if dt_s is None else self._slew * dt_s
+        lo, hi = self._out - step, self._out + step
         slewed = not immediate and (target < lo or target > hi)
         out = target if immediate else max(lo, min(hi, target))
         out = max(-limit, min(limit, out))
         self._out = out
-        self._h = self._a * self._h + (1.0 - self._a) * out * out
+        a = self._a if dt_s is None else math.exp(-dt_s / self._tau)
+        self._h = a * self._h + (1.0 - a) * out * out
         return LimitedCurrent(
             out,
             limit,
