@@ -17,6 +17,8 @@ import time
 from collections.abc import Callable
 from dataclasses import dataclass
 
+from sea_hil.sampling import SampleSchedule, Slot
+
 
 class LockstepClock:
     """t(k) = k·T exactly; waiting returns at once."""
@@ -178,6 +180,14 @@ class Clocks:
         del k
         return 0
 
+    def sends_sync(self) -> bool:
+        """Whether this cycle's SYNC goes out (False: an injected lost SYNC)."""
+        return True
+
+    def transmits(self) -> bool:
+        """Whether the controller sends anything this cycle (False: an injected stall)."""
+        return True
+
     # --- waiting ------------------------------------------------------------------------------
     def idle(self) -> None:
         """Let the other side run while we wait (the in-process emulator's pump)."""
@@ -270,6 +280,84 @@ class RealTimeClocks(Clocks):
 
     def pace(self, since_ns: int) -> None:
         time.sleep(max(0.0, (self.period_ns - (self.supervision_ns() - since_ns)) * 1e-9))
+
+
+class ScheduledClocks(Clocks):
+    """Lockstep clocks with timing faults: another ``Clocks`` whose cycle k samples at the
+    schedule's time and sends its SYNC (or anything) as the schedule says
+    (``sea_hil.sampling``; the emulator integrates the plant over the same intervals)."""
+
+    def __init__(self, inner: Clocks, schedule: SampleSchedule) -> None:
+        # no super().__init__: every clock is the inner one's
+        self.inner = inner
+        self.schedule = schedule
+        self.period_ns = inner.period_ns
+        self.realtime = inner.realtime
+        self._slot = Slot.NORMAL
+
+    @property
+    def on_idle(self) -> Callable[[], object] | None:
+        return self.inner.on_idle
+
+    @on_idle.setter
+    def on_idle(self, fn: Callable[[], object] | None) -> None:
+        self.inner.on_idle = fn
+
+    def wait_cycle(self, k: int) -> int:
+        self._slot = self.schedule.cycle(k)[1]
+        return self.inner.wait_cycle(k)
+
+    def sample_ns(self, k: int, t_sync_ns: int) -> int | None:
+        del t_sync_ns
+        return self.schedule.cycle(k)[0]
+
+    def sends_sync(self) -> bool:
+        return self._slot is not Slot.NO_SYNC
+
+    def transmits(self) -> bool:
+        return self._slot is not Slot.STALLED
+
+    def end_run(self) -> None:
+        self._slot = Slot.NORMAL
+        self.inner.end_run()
+
+    def supervision_ns(self) -> int:
+        return self.inner.supervision_ns()
+
+    def sync_sent(self) -> None:
+        self.inner.sync_sent()
+
+    def start_run(self, t_sync_ns: int) -> None:
+        self.inner.start_run(t_sync_ns)
+
+    def cycle_ns(self) -> int:
+        return self.inner.cycle_ns()
+
+    def run_time_ns(self) -> int | None:
+        return self.inner.run_time_ns()
+
+    def since_start_ns(self) -> int:
+        return self.inner.since_start_ns()
+
+    def behind(self, k: int) -> int:
+        return self.inner.behind(k)
+
+    def idle(self) -> None:
+        self.inner.idle()
+
+    def recv_timeout_s(self, remaining_ns: int) -> float | None:
+        return self.inner.recv_timeout_s(remaining_ns)
+
+    def pace(self, since_ns: int) -> None:
+        self.inner.pace(since_ns)
+
+
+def with_timing_faults(clocks: Clocks, schedule: SampleSchedule) -> Clocks:
+    """``clocks`` with the timing faults of ``schedule`` (lockstep only; real time has its
+    own jitter and stalls, and ignores them); ``clocks`` itself without any."""
+    if schedule.nominal or clocks.realtime:
+        return clocks
+    return ScheduledClocks(clocks, schedule)
 
 
 def clocks_for(period_ns: int, lockstep: bool) -> Clocks:

@@ -11,6 +11,7 @@ bus, a call at each SYNC); this module knows no fault.
 
 from __future__ import annotations
 
+import functools
 import time
 from collections.abc import Callable
 from dataclasses import dataclass
@@ -67,7 +68,9 @@ class PlantEmulator:
         self.lockstep = lockstep
         self.wall_ns = wall_ns
         self.period_ns = round(cfg.controller.period_s * 1e9)
-        self.plant = EmulatedSea(build.make_model(cfg))
+        timed = lockstep and not build.make_schedule(cfg).nominal  # timing faults
+        self.plant = EmulatedSea(build.make_model(cfg),
+                                 functools.partial(build.make_schedule, cfg) if timed else None)
         self.drive = EmulatedDrive(
             self.plant,
             cfg.can.drive_node,

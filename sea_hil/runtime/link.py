@@ -89,6 +89,8 @@ class Link:
         SEND_RETRY_BUDGET_NS after the first, with a short pause for the TX queue to drain.
         ``send_retries`` counts the extra attempts, ``send_errors`` the frames given up.
         """
+        if self.live and not self.clocks.transmits():
+            return True  # a stalled controller sends nothing (injected, ``sea_hil.sampling``)
         realtime = self.clocks.realtime
         t_first = time.monotonic_ns() if realtime else 0
         error: can.CanError | None = None
@@ -128,7 +130,9 @@ class Link:
         """
         self.clocks.sync_sent()
         t = self.clocks.supervision_ns()
-        if self.live:
+        if self.live and not (self.clocks.sends_sync() and self.clocks.transmits()):
+            self.sync_sent = False  # an injected lost SYNC or stall
+        elif self.live:
             self.sync_sent = self.send(make_sync())
         else:
             self.send_or_raise(make_sync())

@@ -8,7 +8,10 @@ enabled is the plant's t = 0, so a CAN run and ``sim`` start from the same state
 
 from __future__ import annotations
 
+from collections.abc import Callable
+
 from sea_hil.model.sea import SeaModel, SeaState
+from sea_hil.sampling import SampleSchedule, SyncTimes
 
 MAX_GAP_S = 2.0  # real time: never integrate more than this in one call (after a long stall)
 
@@ -16,8 +19,14 @@ MAX_GAP_S = 2.0  # real time: never integrate more than this in one call (after 
 class EmulatedSea:
     """Adapter from the drivers' plant protocols to :class:`SeaModel`."""
 
-    def __init__(self, model: SeaModel) -> None:
+    def __init__(
+        self, model: SeaModel, schedule: Callable[[], SampleSchedule] | None = None
+    ) -> None:
         self.model = model
+        # lockstep with timing faults: a SYNC's step is the interval to the schedule's next
+        self._schedule = schedule
+        self._syncs: SyncTimes | None = None
+        self._last_sync_ns = 0
         self.period_ns = round(model.period_s * 1e9)
         self.t_ns = 0  # plant time since its t = 0 (real time)
         self.initial: SeaState = model.state
@@ -47,12 +56,26 @@ class EmulatedSea:
 
     # --- time --------------------------------------------------------------------------------
     def advance(self, periods: int = 1) -> None:
-        """Integrate ``periods`` control periods with the command held."""
+        """Integrate ``periods`` control periods (SYNCs) with the command held; with a
+        sample schedule, each up to the next SYNC's sample time."""
         self.model.external_torque_nm = self.external_torque_nm
+        schedule = self._schedule
+        if schedule is None:
+            for _ in range(periods):
+                self.model.step(self.command_permille)
+            self.steps += periods
+            self.t_ns = self.steps * self.period_ns
+            return
+        if self.steps == 0 or self._syncs is None:  # the plant's t = 0: the schedule's start
+            self._syncs = schedule().sync_times()
+            self._last_sync_ns = self._syncs.next_ns()
         for _ in range(periods):
-            self.model.step(self.command_permille)
+            t = self._syncs.next_ns()
+            gap = t - self._last_sync_ns
+            self.model.step(self.command_permille, None if gap == self.period_ns else gap * 1e-9)
+            self._last_sync_ns = t
         self.steps += periods
-        self.t_ns = self.steps * self.period_ns
+        self.t_ns = self._last_sync_ns
 
     def advance_to(self, t_ns: int) -> None:
         """Integrate up to ``t_ns`` after the plant's t = 0 (real time; fractional periods)."""

@@ -21,7 +21,7 @@ from sea_hil.record import metadata as md
 from sea_hil.record.cyclelog import CycleLogger
 from sea_hil.record.recorder import NullRecorder, Recorder, RecordSink
 from sea_hil.runtime.bus import BusSpec
-from sea_hil.runtime.clock import Clocks, VirtualClocks
+from sea_hil.runtime.clock import Clocks, VirtualClocks, with_timing_faults
 from sea_hil.runtime.controller import ControllerNode, RunOptions, RunResult
 from sea_hil.runtime.emulator import PlantEmulator
 from sea_hil.runtime.inject.device_filter import device_injector
@@ -244,5 +244,7 @@ def run_in_process(
 def controller_node(
     cfg: Config, bus: can.BusABC, clocks: Clocks, options: RunOptions | None = None
 ) -> ControllerNode:
-    """A ControllerNode on ``bus``, with the host side of ``cfg.faults`` injected into it."""
-    return ControllerNode(cfg, wrap_host_bus(cfg.faults, bus, clocks.run_time_ns), clocks, options)
+    """A ControllerNode on ``bus``, with the host and timing sides of ``cfg.faults``
+    injected into it (the bus wrapped, the clocks scheduled)."""
+    timed = with_timing_faults(clocks, build.make_schedule(cfg))
+    return ControllerNode(cfg, wrap_host_bus(cfg.faults, bus, timed.run_time_ns), timed, options)
