@@ -16,11 +16,14 @@ one matrix (``sample_map``): the per-sample path is one 14 × 18 mat-vec.
 An interval other than T_s (jittered or stalled samples: ``Controller.step``'s ``dt_s``) is
 known only at the next sample; that step first redoes the previous one's propagation rows
 (z_{k+1}, x̂_{k+1}: the filter's and the predictor's ZOH maps) for the interval that really
-passed, from the stored input vector, then runs as usual. The maps are exact for dt rounded
-to 1 µs (cached, at most ``MAP_CACHE`` of them): the error of one step's propagation is at
-most 0.5 µs·‖A‖ relative, ≤ 5·10⁻⁵ for this plant. The adaptation gain M stays the one of
-T_s (the interval d̂_k is held for is not known at k): x̃ then decays by (dt − T_s)/T_s less
-or more in one step, a first-order error that the next sample corrects.
+passed, from the stored input vector, then runs as usual. Within ±``LINEAR_SPAN`` of T_s
+the rows are second order in δ = dt − T_s, R + δ·R' + ½δ²·R'' at T_s (precomputed and
+stacked: one 24 × 18 mat-vec, no matrix exponential in the loop); ``linear_error`` measures
+what that neglects against the exact map: ≤ 2.4·10⁻⁴ of the largest entry at δ = ±0.25·T_s,
+1·10⁻⁵ at ±0.1·T_s (this plant, Table 1). Beyond (a stall) the map is exact for dt rounded to 1 µs,
+cached (at most ``MAP_CACHE``). The adaptation gain M stays the one of T_s (the interval
+d̂_k is held for is not known at k): x̃ then decays by (dt − T_s)/T_s less or more in one
+step, a first-order error that the next sample corrects.
 
 Gravity compensation (``gravity_compensation=True``, the paper's improved variant): the
 nominal gravity G(q) is fed forward as in RRC, u_g = (K_p/K_f + K_r)·G(q) = 5G(q)/J_a, and
@@ -44,7 +47,8 @@ from sea_hil.signals import Estimates, Observation
 _D, _U1, _Y, _ZN, _XN = slice(0, 4), 4, 5, slice(6, 10), slice(10, 14)
 _XT, _XH, _Z, _X, _QD, _G = slice(0, 4), slice(4, 8), slice(8, 12), slice(12, 16), 16, 17
 _PROPAGATE = slice(6, 14)  # the rows of z_{k+1} and x̂_{k+1}
-MAP_CACHE = 512  # propagation maps kept for off-nominal intervals (1 µs apart)
+MAP_CACHE = 512  # exact propagation maps kept for intervals beyond LINEAR_SPAN (1 µs apart)
+LINEAR_SPAN = 0.25  # |dt − T_s| ≤ 0.25·T_s: second-order rows
 
 
 @dataclass(frozen=True)
@@ -92,6 +96,11 @@ class L1RrcController(Controller):
         self._W = sample_map(K, self.K_g, M, predictor, design.zoh(A_c, B_c, T_s), C_c,
                              gravity_input)  # fmt: skip
         self._propagation: dict[int, Array] = {}  # dt in µs → rows _PROPAGATE of W(dt)
+        h = 1e-2 * T_s
+        r0, rp, rm = self._W[_PROPAGATE], map_for(T_s + h)[_PROPAGATE], map_for(T_s - h)[_PROPAGATE]
+        # R, R', R''/2 stacked: one 24 × 18 mat-vec gives all three terms
+        self._taylor = np.vstack([r0, (rp - rm) / (2 * h), (rp - 2 * r0 + rm) / (2 * h * h)])
+        self._span_s = LINEAR_SPAN * T_s
         self._v_prev: Array | None = None  # the previous step's input vector
         self._x_hat: tuple[float, ...] = (0.0,) * 4
         self._z: tuple[float, ...] = (0.0,) * 4
@@ -152,8 +161,22 @@ class L1RrcController(Controller):
         u_g = self._gc_gain * grav
         return u1 + u2 + u_g, u1, u2 + u_g
 
+    def linear_error(self, delta_s: float) -> float:
+        """Largest relative error of the second-order rows against the exact map at
+        dt = T_s + ``delta_s`` (max-norm of the row difference over the rows' norm)."""
+        exact = self._map_for(self.timing.period_s + delta_s)[_PROPAGATE]
+        t = self._taylor
+        approx = t[0:8] + delta_s * (t[8:16] + delta_s * t[16:24])
+        return float(np.abs(exact - approx).max() / np.abs(exact).max())
+
     def _repropagate(self, dt_s: float, v_prev: Array) -> None:
         """z and x̂ of this sample, propagated from the previous one over ``dt_s`` (s)."""
+        delta = dt_s - self.timing.period_s
+        if abs(delta) <= self._span_s:
+            t = self._taylor @ v_prev
+            out = (t[0:8] + delta * (t[8:16] + delta * t[16:24])).tolist()
+            self._z, self._x_hat = tuple(out[0:4]), tuple(out[4:8])
+            return
         key = max(1, round(dt_s * 1e6))
         rows = self._propagation.get(key)
         if rows is None:
