@@ -7,7 +7,8 @@ Nominal: cycle k samples at k·T and sends its SYNC. The timing faults of the sp
   order; e_0 = 0, cycle 0 is the plant's t = 0), or e_k replayed from a recorded run's
   wake-up errors (cyclically);
 - ``stall``: cycles whose nominal time falls in a stall send nothing (no SYNC, no RPDO, no
-  heartbeat) and run as stale cycles (``safety.stale_feedback_cycles`` judges them);
+  heartbeat) and run as stale cycles the controller skipped itself (``sample_owed`` False:
+  not stale feedback, as after a real-time stall);
 - ``syncloss``: the cycle sends no SYNC (its RPDO still goes): a stale cycle.
 
 ``sim`` and both lockstep nodes walk the same schedule forwards (``cycle``), so the

@@ -142,9 +142,10 @@ def _simulate_scheduled(
     pending: deque[float] = deque([0.0] * delay, maxlen=max(delay, 1))
     applied, last_sync_ns = 0.0, 0
     result = SimResult(cfg)
-    # no SYNC: no sample; stale per safety.stale_feedback_cycles, as in a lockstep CAN run
+    # no SYNC: no sample. A lost SYNC is stale feedback (safety.stale_feedback_cycles); a
+    # stall's cycles are skipped by the controller itself, none owed (as in real time)
     health = {Slot.NORMAL: Health(), Slot.NO_SYNC: Health(fresh=False),
-              Slot.STALLED: Health(fresh=False)}  # fmt: skip
+              Slot.STALLED: Health(fresh=False, sample_owed=False)}  # fmt: skip
     n = round(cfg.scenario.duration_s / cfg.controller.period_s)
     for k in range(n):
         t_ns, slot = schedule.cycle(k)

@@ -83,6 +83,27 @@ def zoh(A: Array, B: Array, period_s: float) -> tuple[Array, Array]:
     return e[:n, :n].copy(), e[:n, n:].copy()
 
 
+def zoh_series(A: Array, B: Array, period_s: float, order: int = 10) -> tuple[Array, Array]:
+    """``zoh`` by a Taylor series with scaling and squaring, in plain numpy: tens of µs
+    instead of scipy's ms, for discretising in a control loop. The block is scaled to a norm
+    ≤ 0.5 before the series (truncation ≤ 0.5^11/11! ≈ 10⁻¹⁰ relative), then squared back."""
+    n, m = A.shape[0], B.shape[1]
+    block = np.zeros((n + m, n + m))
+    block[:n, :n] = A * period_s
+    block[:n, n:] = B * period_s
+    norm = float(np.abs(block).sum(axis=1).max())
+    s = max(0, math.ceil(math.log2(norm / 0.5))) if norm > 0.5 else 0
+    x = block / (2**s)
+    e = np.eye(n + m)
+    term = np.eye(n + m)
+    for j in range(1, order + 1):
+        term = term @ x / j
+        e = e + term
+    for _ in range(s):
+        e = e @ e
+    return e[:n, :n].copy(), e[:n, n:].copy()
+
+
 def adaptation_matrix(A_m: Array, period_s: float) -> Array:
     """M with d̂ = M·x̃ (eq. 14): d̂ = −Φ(T_s)⁻¹·e^{A_m T_s}·x̃, Φ = A_m⁻¹(e^{A_m T_s} − I).
 

@@ -21,7 +21,7 @@ the rows are second order in δ = dt − T_s, R + δ·R' + ½δ²·R'' at T_s (p
 stacked: one 24 × 18 mat-vec, no matrix exponential in the loop); ``linear_error`` measures
 what that neglects against the exact map: ≤ 2.4·10⁻⁴ of the largest entry at δ = ±0.25·T_s,
 1·10⁻⁵ at ±0.1·T_s (this plant, Table 1). Beyond (a stall) the map is exact for dt rounded to 1 µs,
-cached (at most ``MAP_CACHE``). The adaptation gain M stays the one of T_s (the interval
+(``design.zoh_series``: ~0.1 ms, no scipy in the loop), cached (at most ``MAP_CACHE``). The adaptation gain M stays the one of T_s (the interval
 d̂_k is held for is not known at k): x̃ then decays by (dt − T_s)/T_s less or more in one
 step, a first-order error that the next sample corrects.
 
@@ -88,9 +88,9 @@ class L1RrcController(Controller):
         self._phi = predictor[1]  # Φ of the predictor (for ``_equilibrium``)
         K, M = design.state_feedback(self.gains, K_f), design.adaptation_matrix(A_m, T_s)
 
-        def map_for(dt_s: float) -> Array:
-            return sample_map(K, self.K_g, M, design.zoh(A_m, np.eye(4), dt_s),
-                              design.zoh(A_c, B_c, dt_s), C_c, gravity_input)  # fmt: skip
+        def map_for(dt_s: float) -> Array:  # in the loop: numpy's series, not scipy's expm
+            return sample_map(K, self.K_g, M, design.zoh_series(A_m, np.eye(4), dt_s),
+                              design.zoh_series(A_c, B_c, dt_s), C_c, gravity_input)  # fmt: skip
 
         self._map_for = map_for
         self._W = sample_map(K, self.K_g, M, predictor, design.zoh(A_c, B_c, T_s), C_c,

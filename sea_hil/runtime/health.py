@@ -56,4 +56,6 @@ class HealthCheck:
             drive_heartbeat_lost=drive_hb is HeartbeatState.TIMED_OUT,
             encoder_heartbeat_lost=enc_hb is HeartbeatState.TIMED_OUT,
             bus_error=self.bus_error(),
+            # an injected stall: the controller sent no SYNC itself, so no sample is owed
+            sample_owed=self.link.clocks.transmits(),
         )
