@@ -93,13 +93,14 @@ def make_model(cfg: Config) -> SeaModel:
 def make_schedule(cfg: Config, replay_errors_ns: Sequence[int] = ()) -> SampleSchedule:
     """The sample schedule of ``cfg``'s timing faults (``sea_hil.sampling``); nominal without.
 
-    ``jitter=replay:PATH`` needs the recorded wake-up errors (``replay_errors_ns``, ns);
+    ``jitter=replay:PATH`` needs the recorded wake-up errors: read into the plan by the CLI
+    (``sea_hil.record.timing_replay.read_replays``) or given as ``replay_errors_ns`` (ns);
     without them it is a UsageError.
     """
     schedule = SampleSchedule(
         round(cfg.controller.period_s * 1e9), cfg.faults.plan, cfg.faults.seed, replay_errors_ns
     )
-    if schedule.replays and not replay_errors_ns:
+    if not schedule.replay_ready:
         raise UsageError(f"{schedule.replays[0].path}: jitter=replay needs the errors of "
                          f"that log's /sea/timing, read by the caller")  # fmt: skip
     return schedule

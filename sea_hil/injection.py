@@ -52,7 +52,7 @@ from __future__ import annotations
 import enum
 import math
 from collections.abc import Iterable
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from typing import Literal
 
 from sea_hil.errors import UsageError
@@ -83,6 +83,7 @@ class Jitter:
     distribution: Literal["normal", "uniform", "replay"]
     amount_us: float = 0.0  # σ (normal) or the bound (uniform), µs; 0 for a replay
     path: str = ""  # the MCAP of a replay
+    errors_ns: tuple[int, ...] = field(default=(), compare=False)  # a replay's, once read
 
 
 InjectionValue = float | int | str | tuple[float, float] | Jitter | None

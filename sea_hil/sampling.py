@@ -46,13 +46,15 @@ class SampleSchedule:
         replay_errors_ns: Sequence[int] = (),
     ) -> None:
         self.period_ns = period_ns
+        self.plan = plan
         items = plan.of(Side.TIMING)
         self._jitter = [f for f in items if f.name == "jitter"]
         self._stalls = [f for f in items if f.name == "stall"]
         self._losses = [f for f in items if f.name == "syncloss"]
         self.nominal = not items
         self._rng = random.Random(plan.seed_for(Side.TIMING, seed))
-        self._replay = list(replay_errors_ns)
+        recorded = [e for j in self.replays for e in j.errors_ns]
+        self._replay = recorded or list(replay_errors_ns)
         self._k = -1
         self._t = 0
         self._slot = Slot.NORMAL
@@ -60,12 +62,18 @@ class SampleSchedule:
 
     @property
     def replays(self) -> tuple[Jitter, ...]:
-        """The ``jitter=replay:`` values of the plan (their errors are loaded by the caller)."""
+        """The ``jitter=replay:`` values of the plan (their errors are read by the CLI,
+        ``sea_hil.record.timing_replay``)."""
         out = []
         for f in self._jitter:
             if isinstance(f.value, Jitter) and f.value.distribution == "replay":
                 out.append(f.value)
         return tuple(out)
+
+    @property
+    def replay_ready(self) -> bool:
+        """Whether a ``jitter=replay:`` has its recorded errors (True without a replay)."""
+        return not self.replays or bool(self._replay)
 
     def cycle(self, k: int) -> tuple[int, Slot]:
         """(sample time ns since the run's start, slot) of cycle k (k never goes back)."""

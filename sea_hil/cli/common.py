@@ -11,6 +11,7 @@ from sea_hil.config import Config, load_config, override
 from sea_hil.errors import UsageError
 from sea_hil.injection import Side
 from sea_hil.record.recorder import RecordSink
+from sea_hil.record.timing_replay import read_replays
 from sea_hil.runtime.bus import BusSpec, from_config, parse_bus
 from sea_hil.runtime.session import default_log_path
 
@@ -57,10 +58,12 @@ def add_faults_arg(p: argparse.ArgumentParser, sides: str) -> None:
 
 
 def check_faults(cfg: Config, command: str) -> None:
-    """Exit 2 for faults this command cannot apply (they belong to another process)."""
+    """Exit 2 for faults this command cannot apply (they belong to another process); reads
+    the recorded errors of a ``jitter=replay:`` (``timing_replay.read_replays``)."""
     sides = {"sim": (Side.PLANT, Side.TIMING), "emulate": (Side.PLANT, Side.DEVICE, Side.TIMING),
              "run": (Side.HOST, Side.TIMING)}  # fmt: skip
     cfg.faults.plan.check_sides(sides[command], f"sea-hil {command}")
+    read_replays(cfg.faults)
 
 
 def add_bus_arg(p: argparse.ArgumentParser, required: bool = True) -> None:

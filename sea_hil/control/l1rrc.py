@@ -16,14 +16,15 @@ one matrix (``sample_map``): the per-sample path is one 14 × 18 mat-vec.
 An interval other than T_s (jittered or stalled samples: ``Controller.step``'s ``dt_s``) is
 known only at the next sample; that step first redoes the previous one's propagation rows
 (z_{k+1}, x̂_{k+1}: the filter's and the predictor's ZOH maps) for the interval that really
-passed, from the stored input vector, then runs as usual. Within ±``LINEAR_SPAN`` of T_s
-the rows are second order in δ = dt − T_s, R + δ·R' + ½δ²·R'' at T_s (precomputed and
-stacked: one 24 × 18 mat-vec, no matrix exponential in the loop); ``linear_error`` measures
-what that neglects against the exact map: ≤ 2.4·10⁻⁴ of the largest entry at δ = ±0.25·T_s,
-1·10⁻⁵ at ±0.1·T_s (this plant, Table 1). Beyond (a stall) the map is exact for dt rounded to 1 µs,
-(``design.zoh_series``: ~0.1 ms, no scipy in the loop), cached (at most ``MAP_CACHE``). The adaptation gain M stays the one of T_s (the interval
-d̂_k is held for is not known at k): x̃ then decays by (dt − T_s)/T_s less or more in one
-step, a first-order error that the next sample corrects.
+passed, from the stored input vector, then runs as usual. Within ±``LINEAR_SPAN`` of T_s the
+rows are second order in δ = dt − T_s, R + δ·R' + ½δ²·R'' at T_s (precomputed and stacked:
+one 24 × 18 mat-vec, no matrix exponential in the loop); ``linear_error`` measures what that
+neglects against the exact map: ≤ 2.4·10⁻⁴ of the largest entry at δ = ±0.25·T_s, 1·10⁻⁵ at
+±0.1·T_s (this plant, Table 1). Beyond (a stall) the map is exact for dt rounded to 1 µs
+(``design.zoh_series``: ~0.1 ms, no scipy in the loop), cached (at most ``MAP_CACHE``). The
+adaptation gain M stays the one of T_s (the interval d̂_k is held for is not known at k): x̃
+then decays by (dt − T_s)/T_s less or more in one step, a first-order error that the next
+sample corrects.
 
 Gravity compensation (``gravity_compensation=True``, the paper's improved variant): the
 nominal gravity G(q) is fed forward as in RRC, u_g = (K_p/K_f + K_r)·G(q) = 5G(q)/J_a, and
