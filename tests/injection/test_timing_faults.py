@@ -4,6 +4,8 @@ from __future__ import annotations
 
 import itertools
 import json
+from dataclasses import replace
+from pathlib import Path
 
 import pytest
 from helpers import config
@@ -11,6 +13,9 @@ from helpers import config
 from sea_hil import build
 from sea_hil.errors import UsageError
 from sea_hil.injection import InjectionSpecError, Jitter, Side, parse_plan
+from sea_hil.record.cyclelog import CycleLogger, TimingRecord
+from sea_hil.record.recorder import Recorder
+from sea_hil.record.timing_replay import read_replays
 from sea_hil.sampling import SampleSchedule, Slot
 from sea_hil.sim import simulate
 
@@ -88,3 +93,19 @@ def test_jittered_sim_is_reproducible_and_seeded() -> None:
     assert runs[0] == runs[1]
     other = simulate(config(**{**keys, "faults.seed": 9})).metrics()
     assert json.dumps(other, sort_keys=True) != runs[0]
+
+
+def test_replay_reads_the_recorded_wake_up_errors(tmp_path: Path) -> None:
+    log = tmp_path / "rt.mcap"
+    rec = simulate(config(**{"scenario.duration_s": 0.01})).records[0]
+    with Recorder(log) as sink:
+        logger = CycleLogger(sink)
+        for k, err_us in enumerate((0.0, 120.5, 900.0, 30.0)):
+            logger.timing(replace(rec, cycle=k), TimingRecord(err_us, 10.0, 300.0, False))
+    cfg = config(**{"faults.spec": f"jitter=replay:{log}"})
+    read_replays(cfg.faults)
+    s = build.make_schedule(cfg)
+    # cyclic from the recording's first error; 900 µs is clipped to 0.45·T
+    assert [s.cycle(k)[0] - k * MS for k in range(6)] == [0, 0, 120_500, 450_000, 30_000, 0]
+    with pytest.raises(UsageError, match="cannot read its /sea/timing"):
+        read_replays(config(**{"faults.spec": "jitter=replay:nowhere.mcap"}).faults)
