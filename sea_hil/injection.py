@@ -34,7 +34,8 @@ item                side      effect
 ==================  ========  ================================================================
 
 ``sim`` applies the plant and timing sides; ``emulate`` the plant, device and timing sides;
-``run`` the host and timing sides; an in-process run (``demo``, tests) all of them. The timing
+``run`` the host and timing sides (timing: ``--lockstep`` only, on both nodes); an in-process
+run (``demo``, tests) all of them. The timing
 side acts on both nodes at once (the controller's sample times and the plant's step), from one
 schedule (``sea_hil.sampling``) both compute from the spec and its seed, so a lockstep run
 with timing faults still equals ``sim`` bit for bit; jitter is clipped to ±0.45·T so samples

@@ -57,12 +57,16 @@ def add_faults_arg(p: argparse.ArgumentParser, sides: str) -> None:
     )
 
 
-def check_faults(cfg: Config, command: str) -> None:
+def check_faults(cfg: Config, command: str, lockstep: bool = True) -> None:
     """Exit 2 for faults this command cannot apply (they belong to another process); reads
     the recorded errors of a ``jitter=replay:`` (``timing_replay.read_replays``)."""
     sides = {"sim": (Side.PLANT, Side.TIMING), "emulate": (Side.PLANT, Side.DEVICE, Side.TIMING),
              "run": (Side.HOST, Side.TIMING)}  # fmt: skip
     cfg.faults.plan.check_sides(sides[command], f"sea-hil {command}")
+    timing = cfg.faults.plan.of(Side.TIMING)
+    if timing and not lockstep:
+        raise UsageError(f"sea-hil {command}: timing faults ({timing[0].text!r}) need "
+                         "--lockstep on both nodes (real time has timing of its own)")  # fmt: skip
     read_replays(cfg.faults)
 
 

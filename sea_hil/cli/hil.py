@@ -116,7 +116,7 @@ def add_parsers(sub: Any) -> None:
 
 def cmd_emulate(args: argparse.Namespace) -> int:
     cfg = resolve_config(args)
-    check_faults(cfg, "emulate")
+    check_faults(cfg, "emulate", lockstep=args.lockstep)
     spec = bus_spec(args, cfg)
     kind = bus_kind(spec)
     if kind.hardware and not args.allow_hardware:
@@ -148,7 +148,7 @@ def cmd_emulate(args: argparse.Namespace) -> int:
 
 def cmd_run(args: argparse.Namespace) -> int:
     cfg = resolve_config(args)
-    check_faults(cfg, "run")
+    check_faults(cfg, "run", lockstep=args.lockstep)
     if args.trajectory:
         cfg = with_trajectory(cfg, args.trajectory)
     spec = bus_spec(args, cfg)

@@ -67,6 +67,20 @@ def test_lockstep_step_matches_sim(
     assert run["faults"] == [] and run["exit"] == "completed"
 
 
+def test_lockstep_with_timing_faults_matches_sim(backend: Backend) -> None:
+    """Both nodes get the timing faults; they walk the same seeded schedule as ``sim``."""
+    spec = "jitter=normal:200,syncloss=0.01,stall=3@0.6"
+    emu = backend.emulate("--lockstep", "--faults", spec)
+    code, run = backend.run_json("--lockstep", "--faults", spec, "--duration", str(DURATION_S))
+    emu.stop()
+    assert code == 0, run
+    cfg = override(load_config(None), "test",
+                   **{"scenario.duration_s": DURATION_S, "faults.spec": spec})  # fmt: skip
+    sim = simulate(cfg).metrics()
+    for key in ("static_error_deg", "overshoot_pct", "t50_s", "peak_current_permille"):
+        assert run[key] == sim[key], key
+
+
 @pytest.mark.vm_heavy
 def test_two_lockstep_runs_print_identical_json(backend: Backend) -> None:
     outputs = []
