@@ -25,7 +25,9 @@ from sea_hil.config import Config
 from sea_hil.cycle import CycleRecord
 from sea_hil.metrics import RunMetrics, StepSpec
 from sea_hil.model.encoder import quantise
+from sea_hil.model.sea import SeaModel
 from sea_hil.safety.guard import Health
+from sea_hil.sampling import SampleSchedule, Slot
 from sea_hil.trajectory import start_rad
 
 #: ``(record, true contact torque N·m, true link speed rad/s)`` of one offline cycle.
@@ -192,6 +194,9 @@ def simulate(
 ) -> SimResult:
     """Run the scenario of ``cfg`` for its duration. Each record goes to ``on_cycle`` and,
     with the plant's true contact torque and link speed, to ``truth``; none is kept."""
+    schedule = build.make_schedule(cfg)
+    if not schedule.nominal:
+        return _simulate_scheduled(cfg, schedule, on_cycle, truth)
     model = build.make_model(cfg)
     period_s = cfg.controller.period_s
     cycle = build.make_cycle(cfg)
@@ -199,7 +204,6 @@ def simulate(
     delay = cfg.controller.actuation_delay_cycles
     pending: deque[float] = deque([0.0] * delay)
     result = SimResult(cfg)
-    tally = result.tally
     healthy = Health()
     n = round(cfg.scenario.duration_s / period_s)
     for k in range(n):
@@ -211,13 +215,72 @@ def simulate(
             float(round(s.current_permille)),  # the drive reports whole ‰
             healthy,
         )
-        tally.add(rec)
-        contact = model.contact_torque_nm(s.q_rad, s.dq_rad_s)
-        tally.metrics.contact(contact)
-        if on_cycle is not None:
-            on_cycle(rec)
-        if truth is not None:
-            truth(rec, contact, s.dq_rad_s)
+        _keep(result, model, rec, on_cycle, truth)
         pending.append(float(round(rec.safe.current_permille)))  # RPDO carries whole ‰
         model.step(pending.popleft())
+    return result
+
+
+def _keep(
+    result: SimResult,
+    model: SeaModel,
+    rec: CycleRecord,
+    on_cycle: Callable[[CycleRecord], None] | None,
+    truth: TruthObserver | None,
+) -> None:
+    """Tally one record (and the plant's true contact torque); hand it on."""
+    s = model.state
+    result.tally.add(rec)
+    contact = model.contact_torque_nm(s.q_rad, s.dq_rad_s)
+    result.tally.metrics.contact(contact)
+    if on_cycle is not None:
+        on_cycle(rec)
+    if truth is not None:
+        truth(rec, contact, s.dq_rad_s)
+
+
+def _simulate_scheduled(
+    cfg: Config,
+    schedule: SampleSchedule,
+    on_cycle: Callable[[CycleRecord], None] | None,
+    truth: TruthObserver | None,
+) -> SimResult:
+    """``simulate`` with timing faults: samples at the schedule's times, and the plant
+    integrated between two SYNCs with the command the drive latched at the earlier one (the
+    last RPDO before it: a later RPDO overwrites an unapplied one, as on the bus).
+
+    The drive applies at each SYNC the RPDO ``actuation_delay_cycles`` RPDOs back.
+    """
+    model = build.make_model(cfg)
+    period_ns = round(cfg.controller.period_s * 1e9)
+    cycle = build.make_cycle(cfg)
+    n_link, n_motor = cfg.encoders.link_increments_per_rev, cfg.encoders.motor_increments_per_rev
+    delay = cfg.controller.actuation_delay_cycles
+    pending: deque[float] = deque([0.0] * delay, maxlen=max(delay, 1))
+    applied, last_sync_ns = 0.0, 0
+    result = SimResult(cfg)
+    # no SYNC: no sample. A lost SYNC is stale feedback (safety.stale_feedback_cycles); a
+    # stall's cycles are skipped by the controller itself, none owed (as in real time)
+    health = {Slot.NORMAL: Health(), Slot.NO_SYNC: Health(fresh=False),
+              Slot.STALLED: Health(fresh=False, sample_owed=False)}  # fmt: skip
+    n = round(cfg.scenario.duration_s / cfg.controller.period_s)
+    for k in range(n):
+        t_ns, slot = schedule.cycle(k)
+        if slot is Slot.NORMAL:
+            if k:
+                gap = t_ns - last_sync_ns
+                model.step(applied, None if gap == period_ns else gap * 1e-9)
+            last_sync_ns = t_ns
+            if delay:
+                applied = pending.popleft()
+        s = model.state
+        rec = cycle.step(k, quantise(s.q_rad, n_link), quantise(s.theta_rad, n_motor),
+                         float(round(s.current_permille)), health[slot], t_ns)  # fmt: skip
+        _keep(result, model, rec, on_cycle, truth)
+        if slot is not Slot.STALLED:
+            sent = float(round(rec.safe.current_permille))
+            if delay:
+                pending.append(sent)
+            elif slot is Slot.NORMAL:
+                applied = sent
     return result

@@ -14,6 +14,7 @@ from sea_hil.errors import UsageError
 from sea_hil.exit_codes import ExitCode, ExitStatus
 from sea_hil.injection import Side
 from sea_hil.record.recorder import RecordSink
+from sea_hil.record.timing_replay import read_replays
 from sea_hil.runtime.bus import BusRequest, BusSpec, ignored_settings, parse_option, resolve_bus
 from sea_hil.runtime.session import default_log_path
 
@@ -70,10 +71,17 @@ def add_faults_arg(p: argparse.ArgumentParser, sides: str) -> None:
     )
 
 
-def check_faults(cfg: Config, command: str) -> None:
-    """Exit 2 for faults this command cannot apply (they belong to another process)."""
-    sides = {"sim": (Side.PLANT,), "emulate": (Side.PLANT, Side.DEVICE), "run": (Side.HOST,)}
+def check_faults(cfg: Config, command: str, lockstep: bool = True) -> None:
+    """Exit 2 for faults this command cannot apply (they belong to another process); reads
+    the recorded errors of a ``jitter=replay:`` (``timing_replay.read_replays``)."""
+    sides = {"sim": (Side.PLANT, Side.TIMING), "emulate": (Side.PLANT, Side.DEVICE, Side.TIMING),
+             "run": (Side.HOST, Side.TIMING)}  # fmt: skip
     cfg.faults.plan.check_sides(sides[command], f"sea-hil {command}")
+    timing = cfg.faults.plan.of(Side.TIMING)
+    if timing and not lockstep:
+        raise UsageError(f"sea-hil {command}: timing faults ({timing[0].text!r}) need "
+                         "--lockstep on both nodes (real time has timing of its own)")  # fmt: skip
+    read_replays(cfg.faults)
 
 
 BUS_HELP = (
