@@ -7,6 +7,7 @@ import math
 from sea_hil.approach import FirstMotion, first_motion
 from sea_hil.config import Config
 from sea_hil.control.base import Controller, NominalPlant, Timing
+from sea_hil.control.estimators import EstimatorSpec
 from sea_hil.control.l1rrc import L1Params, L1RrcController
 from sea_hil.control.rrc import RrcController
 from sea_hil.cycle import ControlCycle
@@ -35,7 +36,7 @@ def make_controller(cfg: Config) -> Controller:
     timing = Timing(
         period_s=c.period_s,
         dob_bandwidth_rad_s=c.dob_bandwidth_rad_s,
-        velocity_cutoff_rad_s=c.velocity_cutoff_rad_s,
+        estimator=EstimatorSpec(c.estimator.kind, c.estimator.bandwidth_rad_s),
         actuation_delay_cycles=c.actuation_delay_cycles,
     )
     plant = nominal_plant(cfg)

@@ -23,6 +23,7 @@ from typing import Any, Literal, Union, get_args, get_origin
 import yaml
 
 from sea_hil.control.design import adaptive_gain_bound, lowpass_is_stable
+from sea_hil.control.estimators import EstimatorKind
 from sea_hil.errors import ConfigError
 from sea_hil.injection import InjectionPlan, InjectionSpecError, parse_plan
 
@@ -86,12 +87,22 @@ class L1Config:
 
 
 @dataclass(frozen=True)
+class EstimatorConfig:
+    """Speed estimation for every law (sea_hil/control/estimators.py; README "Speed
+    estimation"). ``observer``: poles at −``bandwidth_rad_s``; ``difference``: backward
+    differences, low-passed at ``bandwidth_rad_s`` (0: none)."""
+
+    kind: EstimatorKind = "observer"
+    bandwidth_rad_s: float = _f(150.0, lo=0.0, hi=5000.0)
+
+
+@dataclass(frozen=True)
 class ControllerConfig:
     kind: ControllerKind = "l1rrc"
     period_s: float = _f(0.001, lo=1e-4, hi=0.01)  # T_s
     dob_bandwidth_rad_s: float = _f(500.0, **POSITIVE)  # g_ob
-    velocity_cutoff_rad_s: float = _f(0.0, **NONNEG)  # 0: plain backward difference
     actuation_delay_cycles: int = _f(1, lo=0, hi=10)  # CST drives apply at the next SYNC
+    estimator: EstimatorConfig = field(default_factory=EstimatorConfig)
     l1: L1Config = field(default_factory=L1Config)
 
 
@@ -335,6 +346,13 @@ def _type_name(tp: Any) -> str:
     )
 
 
+# keys that were removed: what replaces them ({} is the value given)
+_REPLACED = {
+    "controller.velocity_cutoff_rad_s": "replaced by controller.estimator (for the old "
+    "behaviour: kind: difference, bandwidth_rad_s: {}); see CHANGELOG",
+}
+
+
 def _build(cls: Any, data: Any, source: str, path: str) -> Any:
     where = f"{source}: {path or '<top level>'}"
     if not isinstance(data, Mapping):
@@ -342,6 +360,9 @@ def _build(cls: Any, data: Any, source: str, path: str) -> Any:
     hints = typing.get_type_hints(cls)
     fields = {f.name: f for f in dataclasses.fields(cls)}
     for key in data:
+        dotted = f"{path + '.' if path else ''}{key}"
+        if dotted in _REPLACED:
+            raise ConfigError(f"{source}: {dotted}: {_REPLACED[dotted].format(data[key])}")
         if key not in fields:
             known = ", ".join(fields)
             raise ConfigError(
@@ -439,6 +460,10 @@ def validate(cfg: Config, source: str) -> Config:
     if c.l1.filter_T_s < c.period_s:
         raise ConfigError(
             f"{source}: controller.l1.filter_T_s: must be ≥ controller.period_s ({c.period_s:g} s)"
+        )
+    if c.estimator.kind == "observer" and c.estimator.bandwidth_rad_s <= 0.0:
+        raise ConfigError(
+            f"{source}: controller.estimator.bandwidth_rad_s: must be > 0 for kind 'observer'"
         )
     if sc.trajectory == "file" and not sc.file:
         raise ConfigError(f"{source}: scenario.file: required when scenario.trajectory is 'file'")

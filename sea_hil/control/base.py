@@ -12,7 +12,12 @@ from abc import ABC, abstractmethod
 from collections import deque
 from dataclasses import dataclass
 
-from sea_hil.control.estimators import BackwardDifference, DisturbanceObserver
+from sea_hil.control.estimators import (
+    DisturbanceObserver,
+    EstimatorSpec,
+    SpeedEstimator,
+    make_estimator,
+)
 from sea_hil.signals import Estimates, Observation, TorqueRequest
 
 NAN = math.nan
@@ -38,7 +43,7 @@ class Timing:
 
     period_s: float = 0.001  # T_s, s
     dob_bandwidth_rad_s: float = 500.0  # g_ob
-    velocity_cutoff_rad_s: float = 0.0  # 0: plain backward difference
+    estimator: EstimatorSpec = EstimatorSpec()  # speeds of both axes (control/estimators.py)
     actuation_delay_cycles: int = 1  # a command computed at k acts over [k+1, k+2)
 
 
@@ -50,8 +55,14 @@ class Controller(ABC):
     def __init__(self, plant: NominalPlant, timing: Timing) -> None:
         self.plant = plant
         self.timing = timing
-        self._dq = BackwardDifference(timing.period_s, timing.velocity_cutoff_rad_s)
-        self._dtheta = BackwardDifference(timing.period_s, timing.velocity_cutoff_rad_s)
+        self.speeds: SpeedEstimator = make_estimator(
+            timing.estimator,
+            timing.period_s,
+            plant.motor_inertia_kg_m2,
+            plant.link_inertia_kg_m2,
+            plant.spring_nm_per_rad,
+            plant.gravity_torque_nm,
+        )
         self._dob = DisturbanceObserver(
             plant.motor_inertia_kg_m2, timing.dob_bandwidth_rad_s, timing.period_s
         )
@@ -70,9 +81,7 @@ class Controller(ABC):
         holds the motor at rest; also taken as the torque that acted until now, which a brake
         or the last commands supplied), the law's own state at its equilibrium.
         """
-        q, theta = at if at is not None else (None, None)
-        self._dq.reset(q)
-        self._dtheta.reset(theta)
+        self.speeds.reset(at)
         spring_nm = 0.0 if at is None else self.plant.spring_nm_per_rad * (at[1] - at[0])
         self._dob.reset(spring_nm)
         self._prev_t_ns = None
@@ -82,15 +91,6 @@ class Controller(ABC):
 
     def step(self, obs: Observation) -> TorqueRequest:
         """One control period: observation at sample k → motor torque command (N·m)."""
-        if obs.fresh or self._prev_t_ns is None:
-            dt_s = None
-            if self._prev_t_ns is not None and obs.t_ns - self._prev_t_ns != self._period_ns:
-                dt_s = max(obs.t_ns - self._prev_t_ns, 1) * 1e-9  # a late or early sample
-            self._prev_t_ns = obs.t_ns
-            dq = self._dq.update(obs.q_rad, dt_s)
-            dtheta = self._dtheta.update(obs.theta_rad, dt_s)
-        else:  # no new sample: keep the speed estimates, and the time of the last sample
-            dq, dtheta = self._last.dq_rad_s, self._last.dtheta_rad_s
         # The speed sample covers [k−1, k]; the torque that acted then was sent
         # actuation_delay_cycles before the last one.
         if self._torque_history.maxlen:
@@ -98,6 +98,14 @@ class Controller(ABC):
             self._torque_history.append(obs.last_torque_nm)
         else:
             acted = obs.last_torque_nm
+        if obs.fresh or self._prev_t_ns is None:
+            dt_s = None
+            if self._prev_t_ns is not None and obs.t_ns - self._prev_t_ns != self._period_ns:
+                dt_s = max(obs.t_ns - self._prev_t_ns, 1) * 1e-9  # a late or early sample
+            self._prev_t_ns = obs.t_ns
+            dq, dtheta = self.speeds.update(obs.q_rad, obs.theta_rad, acted, dt_s)
+        else:  # no new sample: keep the speed estimates, and the time of the last sample
+            dq, dtheta = self._last.dq_rad_s, self._last.dtheta_rad_s
         tau_dob = self._dob.update(acted, dtheta)
         u, u1, u2 = self._acceleration(obs, dq, dtheta)
         self._last = self._estimates(dq, dtheta, tau_dob, u1, u2)

@@ -1,8 +1,202 @@
-"""Velocity estimation from encoder positions and the motor-side disturbance observer."""
+"""Speed estimation from quantised encoders, and the motor-side disturbance observer.
+
+Every law reads its speeds from one :class:`SpeedEstimator` built by :func:`make_estimator`
+(``controller.estimator`` in the configuration): RRC, L1-RRC and, through the controller's
+estimates, the collision monitor.
+
+``observer`` (the default): :class:`TwoMassObserver`, one :class:`TrackingObserver` per axis,
+each driven by the acceleration the nominal two-mass model predicts from known torques:
+
+    motor:  J_m·θ̈ = τ_m − K_f(θ − q) + J_m·a_θ    (τ_m: the torque that acted; a_θ: friction)
+    link:   J_a·q̈ = K_f(θ − q) − G0·sin q + J_a·a_q (a_q: load mismatch, contact)
+
+The unmodelled accelerations a_θ, a_q are observer states, so what the model leaves out (the
+friction f_m·θ̇, a payload other than the nominal) biases no speed at steady state.
+
+Noise the design assumes. Encoders quantise to q_e = 2π/N rad: motor N = 2¹⁷ (object 0x608F,
+q_e = 47.9 µrad), link N = 2¹⁹ (12.0 µrad). As noise: uniform on ±q_e/2, σ = q_e/√12
+(13.8 µrad motor, 3.5 µrad link), white where the shaft moves across many increments; held
+still the error is constant or toggles by one increment.
+
+Bandwidth (derived, not fitted). The speed estimate is v̂ = H_v(z)·y with H_v ≈
+s·(3ω_o²s + ω_o³)/(s + ω_o)³ (all three observer poles at −ω_o). Motor-speed noise reaches the
+current through the velocity gain and the DOb: i = (J_m/K_t)·(K_v + g_ob·s/(s + g_ob))·v̂, and
+the DOb path dominates (g_ob = 500 ≫ K_v = 4ω = 76 s⁻¹). Bounds on the current from the
+motor encoder's quantisation error e (|e| ≤ q_e/2, so a worst-case p-p of ‖h‖₁·q_e for the
+impulse response h from y to i) and its RMS for white uniform noise (σ·‖h‖₂), computed by
+:func:`current_noise_gains` for this plant (J_m = 0.294, K_t = 0.094 N·m/‰, T_s = 1 ms):
+
+    ω_o (rad/s)   ‖h‖₁·q_e (‰ p-p, worst case)   σ·‖h‖₂ (‰ RMS)
+    backward difference         173                     30
+    400                          59                     4.8
+    200                          21                     1.8
+    100                           7.3                   0.64
+
+The acceptance bound is 25 ‰ p-p at steady state, so ω_o = 200 rad/s (worst-case 21 ‰ p-p,
+i.e. margin for the link encoder's and the current's own ±0.5 ‰ rounding); it is 10·ω
+(ω = √(K_f/J_a) = 19.1 rad/s, the reference model's quadruple pole), so the estimator's lag
+on what the model does not know (friction, load) is ≤ 1/ω_o = 5 ms against the loop's 52 ms
+and RRC still follows ω⁴/(s + ω)⁴. The link encoder is four times finer and its speed enters
+only the L1 law's predictor error (low-passed by C(s)), so the same ω_o serves it.
+
+Discretisation. Per axis x = [p, v, a]: ṗ = v, v̇ = u + a, ȧ = 0, y = p, u = the model's
+known acceleration, held over the sample interval. The transition and input for an interval
+dt are polynomials in dt, hence exact for any dt; the correction uses the current
+measurement ("current estimator": x_k = x⁻_k + L·(y_k − p⁻_k)) with the gains that put all
+three poles of (I − L·C)·A at z = e^{−ω_o·dt}, in closed form (the α-β-γ filter):
+
+    α = 1 − z³,  β = 3c² − 1.5c³,  γ = c³,  c = 1 − z;   L = [α, β/dt, γ/dt²]
+
+For the nominal period they are computed once at construction; for another interval (a late
+or jittered sample) they are recomputed from dt (one exp), so the poles stay at e^{−ω_o·dt}
+for every dt: no approximation error beyond the held-input assumption (the known
+acceleration uses the positions at the start of the interval; the a state absorbs the rest).
+
+``difference``: the old backward difference (p_k − p_{k−1})/dt, low-passed when
+``bandwidth_rad_s`` > 0, kept to compare with.
+"""
 
 from __future__ import annotations
 
 import math
+from abc import ABC, abstractmethod
+from dataclasses import dataclass
+from typing import Literal
+
+import numpy as np
+
+from sea_hil.control.design import Array
+
+EstimatorKind = Literal["observer", "difference"]
+
+
+@dataclass(frozen=True)
+class AxisState:
+    """One axis of an estimate: position (rad), speed (rad/s), unmodelled acceleration (rad/s²)."""
+
+    position_rad: float
+    speed_rad_s: float
+    accel_rad_s2: float
+
+
+def abg_gains(bandwidth_rad_s: float, dt_s: float) -> tuple[float, float, float]:
+    """Gains (α, β/dt, γ/dt²) placing the three poles of the current estimator at
+    z = e^{−ω_o·dt} (see the module docstring)."""
+    z = math.exp(-bandwidth_rad_s * dt_s)
+    c = 1.0 - z
+    return 1.0 - z**3, (3.0 * c * c - 1.5 * c**3) / dt_s, c**3 / (dt_s * dt_s)
+
+
+class TrackingObserver:
+    """One axis: position, speed and unmodelled acceleration from a quantised position and a
+    known acceleration u (rad/s²), poles at −``bandwidth_rad_s`` (see the module docstring)."""
+
+    def __init__(self, period_s: float, bandwidth_rad_s: float) -> None:
+        if bandwidth_rad_s <= 0.0:
+            raise ValueError(f"observer bandwidth must be > 0 rad/s, got {bandwidth_rad_s}")
+        self.period_s = period_s
+        self.bandwidth_rad_s = bandwidth_rad_s
+        self._gains = abg_gains(bandwidth_rad_s, period_s)  # nominal period: once
+        self.p = self.v = self.a = 0.0
+
+    def reset(self, position_rad: float, accel_rad_s2: float = 0.0) -> None:
+        """At rest at ``position_rad`` with the unmodelled acceleration ``accel_rad_s2``."""
+        self.p, self.v, self.a = position_rad, 0.0, accel_rad_s2
+
+    def update(self, position_rad: float, accel_in: float, dt_s: float | None = None) -> float:
+        """Advance over the interval in which ``accel_in`` (rad/s²) was held and correct
+        with the position measured at its end; returns the speed (rad/s). ``dt_s``: the
+        interval when it is not the nominal period (None: the period)."""
+        if dt_s is None:
+            dt, (g_p, g_v, g_a) = self.period_s, self._gains
+        else:
+            dt, (g_p, g_v, g_a) = dt_s, abg_gains(self.bandwidth_rad_s, dt_s)
+        acc = accel_in + self.a
+        p = self.p + dt * (self.v + 0.5 * dt * acc)
+        v = self.v + dt * acc
+        r = position_rad - p
+        self.p, self.v, self.a = p + g_p * r, v + g_v * r, self.a + g_a * r
+        return self.v
+
+    def state(self) -> AxisState:
+        return AxisState(self.p, self.v, self.a)
+
+    def matrices(self, dt_s: float | None = None) -> tuple[Array, Array, Array]:
+        """(A, B, L) of x_k = (I − L·C)·(A·x_{k−1} + B·u) + L·y_k, C = [1, 0, 0]."""
+        dt = self.period_s if dt_s is None else dt_s
+        A = np.array([[1.0, dt, 0.5 * dt * dt], [0.0, 1.0, dt], [0.0, 0.0, 1.0]])
+        B = np.array([[0.5 * dt * dt], [dt], [0.0]])
+        gains = self._gains if dt_s is None else abg_gains(self.bandwidth_rad_s, dt)
+        return A, B, np.array([[g] for g in gains])
+
+
+class SpeedEstimator(ABC):
+    """Link and motor speed from the measured positions and the torque that acted."""
+
+    @abstractmethod
+    def reset(self, at: tuple[float, float] | None = None) -> None:
+        """Forget the history; ``at``: the measured (q, θ), rad, of a link at rest there."""
+
+    @abstractmethod
+    def update(
+        self, q_rad: float, theta_rad: float, torque_nm: float, dt_s: float | None = None
+    ) -> tuple[float, float]:
+        """One sample (q, θ) and the motor torque that acted since the previous one (N·m);
+        returns (q̇, θ̇) in rad/s. ``dt_s``: the interval when not the nominal period."""
+
+    def axes(self) -> tuple[AxisState, AxisState] | None:
+        """(link, motor) position, speed and unmodelled acceleration; None if not estimated."""
+        return None
+
+
+class TwoMassObserver(SpeedEstimator):
+    """A :class:`TrackingObserver` per axis driven by the nominal two-mass model."""
+
+    def __init__(
+        self,
+        motor_inertia_kg_m2: float,
+        link_inertia_kg_m2: float,
+        spring_nm_per_rad: float,
+        gravity_torque_nm: float,
+        period_s: float,
+        bandwidth_rad_s: float,
+    ) -> None:
+        self._J_m, self._J_a = motor_inertia_kg_m2, link_inertia_kg_m2
+        self._K_f, self._G0 = spring_nm_per_rad, gravity_torque_nm
+        self.link = TrackingObserver(period_s, bandwidth_rad_s)
+        self.motor = TrackingObserver(period_s, bandwidth_rad_s)
+        self._prev: tuple[float, float] | None = None  # (q, θ) of the previous sample
+
+    def reset(self, at: tuple[float, float] | None = None) -> None:
+        self._prev = None
+        if at is not None:
+            self._start(*at)
+
+    def _start(self, q: float, theta: float) -> None:
+        # At rest: the link's unmodelled acceleration cancels the model's (load mismatch);
+        # the motor's model is complete at rest (friction is zero) when the spring holds it.
+        self.link.reset(q, -self._link_accel(q, theta))
+        self.motor.reset(theta, 0.0)
+        self._prev = (q, theta)
+
+    def _link_accel(self, q: float, theta: float) -> float:
+        return (self._K_f * (theta - q) - self._G0 * math.sin(q)) / self._J_a
+
+    def update(
+        self, q_rad: float, theta_rad: float, torque_nm: float, dt_s: float | None = None
+    ) -> tuple[float, float]:
+        if self._prev is None:
+            self._start(q_rad, theta_rad)
+            return 0.0, 0.0
+        q0, th0 = self._prev
+        u_motor = (torque_nm - self._K_f * (th0 - q0)) / self._J_m
+        dq = self.link.update(q_rad, self._link_accel(q0, th0), dt_s)
+        dtheta = self.motor.update(theta_rad, u_motor, dt_s)
+        self._prev = (q_rad, theta_rad)
+        return dq, dtheta
+
+    def axes(self) -> tuple[AxisState, AxisState]:
+        return self.link.state(), self.motor.state()
 
 
 class BackwardDifference:
@@ -40,6 +234,53 @@ class BackwardDifference:
         self._prev = position
         self._v = self._a * self._v + (1.0 - self._a) * raw
         return self._v
+
+
+class DifferenceEstimator(SpeedEstimator):
+    """Backward differences on both axes (the estimator before the observer)."""
+
+    def __init__(self, period_s: float, cutoff_rad_s: float = 0.0) -> None:
+        self._dq = BackwardDifference(period_s, cutoff_rad_s)
+        self._dtheta = BackwardDifference(period_s, cutoff_rad_s)
+
+    def reset(self, at: tuple[float, float] | None = None) -> None:
+        self._dq.reset(None if at is None else at[0])
+        self._dtheta.reset(None if at is None else at[1])
+
+    def update(
+        self, q_rad: float, theta_rad: float, torque_nm: float, dt_s: float | None = None
+    ) -> tuple[float, float]:
+        return self._dq.update(q_rad, dt_s), self._dtheta.update(theta_rad, dt_s)
+
+
+@dataclass(frozen=True)
+class EstimatorSpec:
+    """Which estimator, and its bandwidth: observer poles (> 0), or the difference's low-pass
+    cutoff (0: none), rad/s."""
+
+    kind: EstimatorKind = "observer"
+    bandwidth_rad_s: float = 150.0
+
+
+def make_estimator(
+    spec: EstimatorSpec,
+    period_s: float,
+    motor_inertia_kg_m2: float,
+    link_inertia_kg_m2: float,
+    spring_nm_per_rad: float,
+    gravity_torque_nm: float,
+) -> SpeedEstimator:
+    """The estimator ``spec`` names, for this nominal plant and period."""
+    if spec.kind == "difference":
+        return DifferenceEstimator(period_s, spec.bandwidth_rad_s)
+    return TwoMassObserver(
+        motor_inertia_kg_m2,
+        link_inertia_kg_m2,
+        spring_nm_per_rad,
+        gravity_torque_nm,
+        period_s,
+        spec.bandwidth_rad_s,
+    )
 
 
 class DisturbanceObserver:
