@@ -10,7 +10,7 @@ from __future__ import annotations
 import math
 from abc import ABC, abstractmethod
 from collections import deque
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 from sea_hil.control.estimators import (
     DisturbanceObserver,
@@ -43,7 +43,7 @@ class Timing:
 
     period_s: float = 0.001  # T_s, s
     dob_bandwidth_rad_s: float = 500.0  # g_ob
-    estimator: EstimatorSpec = EstimatorSpec()  # speeds of both axes (control/estimators.py)
+    estimator: EstimatorSpec = field(default_factory=EstimatorSpec)  # speeds (estimators.py)
     actuation_delay_cycles: int = 1  # a command computed at k acts over [k+1, k+2)
 
 

@@ -18,26 +18,29 @@ q_e = 47.9 µrad), link N = 2¹⁹ (12.0 µrad). As noise: uniform on ±q_e/2, �
 (13.8 µrad motor, 3.5 µrad link), white where the shaft moves across many increments; held
 still the error is constant or toggles by one increment.
 
-Bandwidth (derived, not fitted). The speed estimate is v̂ = H_v(z)·y with H_v ≈
-s·(3ω_o²s + ω_o³)/(s + ω_o)³ (all three observer poles at −ω_o). Motor-speed noise reaches the
-current through the velocity gain and the DOb: i = (J_m/K_t)·(K_v + g_ob·s/(s + g_ob))·v̂, and
-the DOb path dominates (g_ob = 500 ≫ K_v = 4ω = 76 s⁻¹). Bounds on the current from the
-motor encoder's quantisation error e (|e| ≤ q_e/2, so a worst-case p-p of ‖h‖₁·q_e for the
-impulse response h from y to i) and its RMS for white uniform noise (σ·‖h‖₂), computed by
-:func:`current_noise_gains` for this plant (J_m = 0.294, K_t = 0.094 N·m/‰, T_s = 1 ms):
+Bandwidth (derived, not fitted). The speed estimate is v̂ = H_v(z)·y, H_v ≈
+s·(3ω_o²s + ω_o³)/(s + ω_o)³ (all three observer poles at −ω_o). Motor-speed noise reaches
+the commanded current through the velocity gain and the DOb (whose torque input cancels
+against the motor's response): i = (J_m/K_t)·(K_v + g_ob·s/(s + g_ob))·v̂; the DOb dominates
+(g_ob = 500 ≫ K_v = 4ω = 76 s⁻¹). For a quantisation error within ±q_e/2 the current's
+worst-case p-p is ‖h‖₁·q_e and, as white uniform noise, its RMS ‖h‖₂·q_e/√12, with h the
+impulse response of that path (:func:`current_noise`; J_m = 0.294 kg·m², K_t = 0.094 N·m/‰,
+T_s = 1 ms, motor encoder 2¹⁷):
 
-    ω_o (rad/s)   ‖h‖₁·q_e (‰ p-p, worst case)   σ·‖h‖₂ (‰ RMS)
-    backward difference         173                     30
-    400                          59                     4.8
-    200                          21                     1.8
-    100                           7.3                   0.64
+    speed estimate          worst-case p-p (‰)   RMS (‰)
+    backward difference          150               27      (114.5 ‰ p-p measured)
+    observer ω_o = 400            40               5.3
+    observer ω_o = 270            23               2.8
+    observer ω_o = 200            15               1.7
+    observer ω_o = 150             9.5             1.0      (9.0 ‰ p-p measured)
+    observer ω_o = 100             5.1             0.5
 
-The acceptance bound is 25 ‰ p-p at steady state, so ω_o = 200 rad/s (worst-case 21 ‰ p-p,
-i.e. margin for the link encoder's and the current's own ±0.5 ‰ rounding); it is 10·ω
-(ω = √(K_f/J_a) = 19.1 rad/s, the reference model's quadruple pole), so the estimator's lag
-on what the model does not know (friction, load) is ≤ 1/ω_o = 5 ms against the loop's 52 ms
-and RRC still follows ω⁴/(s + ω)⁴. The link encoder is four times finer and its speed enters
-only the L1 law's predictor error (low-passed by C(s)), so the same ω_o serves it.
+The steady-state budget is 25 ‰ p-p; the motor encoder gets at most half of it (the rest:
+the link encoder through the L1 law, the current's own 1 ‰ rounding, the plant), so
+ω_o ≤ 175 rad/s, and ω_o = 150 rad/s. That is 7.9·ω (ω = √(K_f/J_a) = 19.1 rad/s, the
+reference model's quadruple pole): what the model leaves out is tracked within ~1/ω_o =
+7 ms, against the loop's 1/ω = 52 ms, so RRC still follows ω⁴/(s + ω)⁴. The link encoder is
+four times finer and its speed enters only the L1 law (through C(s)), so the same ω_o serves.
 
 Discretisation. Per axis x = [p, v, a]: ṗ = v, v̇ = u + a, ȧ = 0, y = p, u = the model's
 known acceleration, held over the sample interval. The transition and input for an interval
@@ -68,6 +71,7 @@ import numpy as np
 from sea_hil.control.design import Array
 
 EstimatorKind = Literal["observer", "difference"]
+_C = np.array([[1.0, 0.0, 0.0]])  # the measured state: position
 
 
 @dataclass(frozen=True)
@@ -121,6 +125,18 @@ class TrackingObserver:
     def state(self) -> AxisState:
         return AxisState(self.p, self.v, self.a)
 
+    def speed_impulse_response(self) -> Array:
+        """h_v: the speed estimate's response (rad/s) to a unit position impulse (rad) at the
+        nominal period, until it has decayed below 1e-12 of its first value."""
+        A, _, L = self.matrices()
+        F = (np.eye(3) - L @ _C) @ A
+        n = math.ceil(40.0 / (self.bandwidth_rad_s * self.period_s)) + 10
+        x, h = L[:, 0], np.empty(n)
+        for k in range(n):
+            h[k] = x[1]
+            x = F @ x
+        return h
+
     def matrices(self, dt_s: float | None = None) -> tuple[Array, Array, Array]:
         """(A, B, L) of x_k = (I − L·C)·(A·x_{k−1} + B·u) + L·y_k, C = [1, 0, 0]."""
         dt = self.period_s if dt_s is None else dt_s
@@ -128,6 +144,42 @@ class TrackingObserver:
         B = np.array([[0.5 * dt * dt], [dt], [0.0]])
         gains = self._gains if dt_s is None else abg_gains(self.bandwidth_rad_s, dt)
         return A, B, np.array([[g] for g in gains])
+
+
+def difference_impulse_response(period_s: float) -> Array:
+    """h_v of the plain backward difference: [1/T, −1/T]."""
+    return np.array([1.0, -1.0]) / period_s
+
+
+def current_noise(
+    h_speed: Array,
+    period_s: float,
+    motor_inertia_kg_m2: float,
+    torque_constant_nm_per_permille: float,
+    velocity_gain_1_s: float,
+    dob_bandwidth_rad_s: float,
+    increments_per_rev: int,
+) -> tuple[float, float]:
+    """(worst-case p-p, RMS) of the commanded current (‰) that the motor encoder's
+    quantisation causes through a speed estimate with impulse response ``h_speed``.
+
+    Path: i = (J_m/K_t)·(K_v + g·a(1 − z⁻¹)/(1 − a·z⁻¹))·v̂, a = e^{−g·T}: the velocity
+    feedback and the DOb, whose torque input cancels against the motor's response, leaving
+    J_m·g·s/(s + g) on the speed (valid above the position loop's bandwidth, where the noise
+    lies). With h the impulse response of that path from the measured position, a position
+    error within ±q/2 (q = 2π/N) gives at most ‖h‖₁·q p-p; as white uniform noise
+    (σ = q/√12) an RMS of ‖h‖₂·σ.
+    """
+    n = len(h_speed) + math.ceil(40.0 / (dob_bandwidth_rad_s * period_s))
+    a = math.exp(-dob_bandwidth_rad_s * period_s)
+    high_pass = np.empty(n)  # impulse response of a(1 − z⁻¹)/(1 − a·z⁻¹)
+    high_pass[0] = a
+    high_pass[1:] = a * (a - 1.0) * a ** np.arange(n - 1)
+    path = velocity_gain_1_s * np.pad(h_speed, (0, n - len(h_speed)))
+    path += dob_bandwidth_rad_s * np.convolve(high_pass, h_speed)[:n]
+    h = path * motor_inertia_kg_m2 / torque_constant_nm_per_permille
+    q = 2.0 * math.pi / increments_per_rev
+    return float(np.sum(np.abs(h)) * q), float(np.sqrt(np.sum(h * h)) * q / math.sqrt(12.0))
 
 
 class SpeedEstimator(ABC):
