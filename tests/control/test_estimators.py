@@ -8,6 +8,7 @@ import numpy as np
 import pytest
 import scipy.linalg
 
+from sea_hil.config import parse_config
 from sea_hil.control.design import Array
 from sea_hil.control.estimators import (
     DifferenceEstimator,
@@ -19,6 +20,7 @@ from sea_hil.control.estimators import (
     difference_impulse_response,
     make_estimator,
 )
+from sea_hil.errors import ConfigError
 
 T = 1e-3
 W_O = 150.0  # the default bandwidth, rad/s
@@ -152,3 +154,16 @@ def test_cold_start_gives_zero_speed_and_difference_kind_is_the_old_estimator() 
     assert diff.update(1e-3, 2e-3, 0.0) == pytest.approx((1.0, 2.0))
     with pytest.raises(ValueError, match="bandwidth"):
         TrackingObserver(T, 0.0)
+
+
+def test_config_section_and_the_replaced_key() -> None:
+    cfg = parse_config("controller:\n  estimator: {kind: difference, bandwidth_rad_s: 0}\n")
+    assert cfg.controller.estimator.kind == "difference"
+    assert parse_config("").controller.estimator.bandwidth_rad_s == W_O
+    with pytest.raises(ConfigError, match=r"velocity_cutoff_rad_s: replaced by controller\."
+                       r"estimator \(.*kind: difference, bandwidth_rad_s: 300\)"):  # fmt: skip
+        parse_config("controller:\n  velocity_cutoff_rad_s: 300\n", "x.yaml")
+    with pytest.raises(ConfigError, match="bandwidth_rad_s: must be > 0 for kind 'observer'"):
+        parse_config("controller:\n  estimator: {bandwidth_rad_s: 0}\n")
+    with pytest.raises(ConfigError, match=r"bandwidth_rad_s: must be ≤ 5000"):
+        parse_config("controller:\n  estimator: {bandwidth_rad_s: 6000}\n")
