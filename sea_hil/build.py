@@ -7,7 +7,7 @@ import math
 from sea_hil.approach import FirstMotion, first_motion
 from sea_hil.config import Config
 from sea_hil.control.base import Controller, NominalPlant, Timing
-from sea_hil.control.estimators import EstimatorSpec
+from sea_hil.control.estimators import EstimatorSpec, link_bandwidth
 from sea_hil.control.l1rrc import L1Params, L1RrcController
 from sea_hil.control.rrc import RrcController
 from sea_hil.cycle import ControlCycle
@@ -31,12 +31,23 @@ def nominal_plant(cfg: Config) -> NominalPlant:
     )
 
 
+def estimator_spec(cfg: Config) -> EstimatorSpec:
+    """``controller.estimator``; the observer's link axis scaled by the encoders' resolutions."""
+    e, enc = cfg.controller.estimator, cfg.encoders
+    if e.kind == "difference":
+        return EstimatorSpec(e.kind, e.bandwidth_rad_s)
+    link = link_bandwidth(
+        e.bandwidth_rad_s, enc.motor_increments_per_rev, enc.link_increments_per_rev
+    )
+    return EstimatorSpec(e.kind, e.bandwidth_rad_s, link)
+
+
 def make_controller(cfg: Config) -> Controller:
     c = cfg.controller
     timing = Timing(
         period_s=c.period_s,
         dob_bandwidth_rad_s=c.dob_bandwidth_rad_s,
-        estimator=EstimatorSpec(c.estimator.kind, c.estimator.bandwidth_rad_s),
+        estimator=estimator_spec(cfg),
         actuation_delay_cycles=c.actuation_delay_cycles,
     )
     plant = nominal_plant(cfg)

@@ -89,8 +89,9 @@ class L1Config:
 @dataclass(frozen=True)
 class EstimatorConfig:
     """Speed estimation for every law (sea_hil/control/estimators.py; README "Speed
-    estimation"). ``observer``: poles at −``bandwidth_rad_s``; ``difference``: backward
-    differences, low-passed at ``bandwidth_rad_s`` (0: none)."""
+    estimation"). ``observer``: the motor axis's poles at −``bandwidth_rad_s``, the link
+    axis's scaled by link/motor encoder increments; ``difference``: backward differences,
+    low-passed at ``bandwidth_rad_s`` (0: none)."""
 
     kind: EstimatorKind = "observer"
     bandwidth_rad_s: float = _f(150.0, lo=0.0, hi=5000.0)

@@ -39,8 +39,12 @@ The steady-state budget is 25 ‰ p-p; the motor encoder gets at most half of it
 the link encoder through the L1 law, the current's own 1 ‰ rounding, the plant), so
 ω_o ≤ 175 rad/s, and ω_o = 150 rad/s. That is 7.9·ω (ω = √(K_f/J_a) = 19.1 rad/s, the
 reference model's quadruple pole): what the model leaves out is tracked within ~1/ω_o =
-7 ms, against the loop's 1/ω = 52 ms, so RRC still follows ω⁴/(s + ω)⁴. The link encoder is
-four times finer and its speed enters only the L1 law (through C(s)), so the same ω_o serves.
+7 ms, against the loop's 1/ω = 52 ms, so RRC still follows ω⁴/(s + ω)⁴. The link axis gets
+the same worst-case speed noise: ‖h_v‖₁ ∝ ω_o, so ω_link = ω_o·N_link/N_motor = 600 rad/s
+(:func:`link_bandwidth`); its speed reaches the current only through the L1 law (the
+ripple goes from 9.0 to 9.3 ‰ p-p against a link axis at 150 rad/s), and the collision
+monitor sees an impact within ~1 ms of when it did with the backward difference (6–13 ms
+after contact at K_e ≥ 1000).
 
 Discretisation. Per axis x = [p, v, a]: ṗ = v, v̇ = u + a, ȧ = 0, y = p, u = the model's
 known acceleration, held over the sample interval. The transition and input for an interval
@@ -202,7 +206,8 @@ class SpeedEstimator(ABC):
 
 
 class TwoMassObserver(SpeedEstimator):
-    """A :class:`TrackingObserver` per axis driven by the nominal two-mass model."""
+    """A :class:`TrackingObserver` per axis driven by the nominal two-mass model; the link
+    axis at ``link_bandwidth_rad_s`` (None: ``bandwidth_rad_s``)."""
 
     def __init__(
         self,
@@ -212,10 +217,11 @@ class TwoMassObserver(SpeedEstimator):
         gravity_torque_nm: float,
         period_s: float,
         bandwidth_rad_s: float,
+        link_bandwidth_rad_s: float | None = None,
     ) -> None:
         self._J_m, self._J_a = motor_inertia_kg_m2, link_inertia_kg_m2
         self._K_f, self._G0 = spring_nm_per_rad, gravity_torque_nm
-        self.link = TrackingObserver(period_s, bandwidth_rad_s)
+        self.link = TrackingObserver(period_s, link_bandwidth_rad_s or bandwidth_rad_s)
         self.motor = TrackingObserver(period_s, bandwidth_rad_s)
         self._prev: tuple[float, float] | None = None  # (q, θ) of the previous sample
 
@@ -305,13 +311,26 @@ class DifferenceEstimator(SpeedEstimator):
         return self._dq.update(q_rad, dt_s), self._dtheta.update(theta_rad, dt_s)
 
 
+MAX_BANDWIDTH_RAD_S = 5000.0  # 5/T_s at 1 ms: the poles at z = e^{−5}, nearly deadbeat
+
+
 @dataclass(frozen=True)
 class EstimatorSpec:
     """Which estimator, and its bandwidth: observer poles (> 0), or the difference's low-pass
-    cutoff (0: none), rad/s."""
+    cutoff (0: none), rad/s. ``link_bandwidth_rad_s``: the link axis's, None: the same."""
 
     kind: EstimatorKind = "observer"
     bandwidth_rad_s: float = 150.0
+    link_bandwidth_rad_s: float | None = None
+
+
+def link_bandwidth(bandwidth_rad_s: float, motor_increments: int, link_increments: int) -> float:
+    """The link axis's bandwidth for the same worst-case speed noise (rad/s) as the motor's:
+    ‖h_v‖₁ ∝ ω_o and the noise ∝ ‖h_v‖₁·2π/N, so ω_link = ω_o·N_link/N_motor; never below
+    ω_o (a finer motor encoder does not slow the link axis: ω_o is what the loop needs) nor
+    above :data:`MAX_BANDWIDTH_RAD_S`."""
+    scaled = bandwidth_rad_s * link_increments / motor_increments
+    return min(max(scaled, bandwidth_rad_s), MAX_BANDWIDTH_RAD_S)
 
 
 def make_estimator(
@@ -332,6 +351,7 @@ def make_estimator(
         gravity_torque_nm,
         period_s,
         spec.bandwidth_rad_s,
+        spec.link_bandwidth_rad_s,
     )
 
 

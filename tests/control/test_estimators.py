@@ -11,6 +11,7 @@ import scipy.linalg
 from sea_hil.config import parse_config
 from sea_hil.control.design import Array
 from sea_hil.control.estimators import (
+    MAX_BANDWIDTH_RAD_S,
     DifferenceEstimator,
     EstimatorSpec,
     TrackingObserver,
@@ -18,6 +19,7 @@ from sea_hil.control.estimators import (
     abg_gains,
     current_noise,
     difference_impulse_response,
+    link_bandwidth,
     make_estimator,
 )
 from sea_hil.errors import ConfigError
@@ -167,3 +169,16 @@ def test_config_section_and_the_replaced_key() -> None:
         parse_config("controller:\n  estimator: {bandwidth_rad_s: 0}\n")
     with pytest.raises(ConfigError, match=r"bandwidth_rad_s: must be ≤ 5000"):
         parse_config("controller:\n  estimator: {bandwidth_rad_s: 6000}\n")
+
+
+def test_link_axis_bandwidth_scales_with_the_encoders() -> None:
+    """Same worst-case speed noise on both axes: ‖h_v‖₁·2π/N equal at ω_link = ω_o·N_l/N_m."""
+    w_link = link_bandwidth(W_O, 2**17, 2**19)
+    assert w_link == 4 * W_O
+
+    def noise(w: float, n: int) -> float:
+        return float(np.sum(np.abs(TrackingObserver(T, w).speed_impulse_response()))) / n
+
+    assert noise(w_link, 2**19) == pytest.approx(noise(W_O, 2**17), rel=0.05)
+    assert link_bandwidth(W_O, 2**20, 2**19) == W_O  # never slower than the motor axis
+    assert link_bandwidth(W_O, 2**17, 2**31 - 1) == MAX_BANDWIDTH_RAD_S
