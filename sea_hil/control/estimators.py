@@ -32,7 +32,7 @@ T_s = 1 ms, motor encoder 2¹⁷):
     observer ω_o = 400            40               5.3
     observer ω_o = 270            23               2.8
     observer ω_o = 200            15               1.7
-    observer ω_o = 150             9.5             1.0      (9.0 ‰ p-p measured)
+    observer ω_o = 150             9.5             1.0      (8.9 ‰ p-p measured)
     observer ω_o = 100             5.1             0.5
 
 The steady-state budget is 25 ‰ p-p; the motor encoder gets at most half of it (the rest:
@@ -40,11 +40,12 @@ the link encoder through the L1 law, the current's own 1 ‰ rounding, the plant
 ω_o ≤ 175 rad/s, and ω_o = 150 rad/s. That is 7.9·ω (ω = √(K_f/J_a) = 19.1 rad/s, the
 reference model's quadruple pole): what the model leaves out is tracked within ~1/ω_o =
 7 ms, against the loop's 1/ω = 52 ms, so RRC still follows ω⁴/(s + ω)⁴. The link axis gets
-the same worst-case speed noise: ‖h_v‖₁ ∝ ω_o, so ω_link = ω_o·N_link/N_motor = 600 rad/s
-(:func:`link_bandwidth`); its speed reaches the current only through the L1 law (the
-ripple goes from 9.0 to 9.3 ‰ p-p against a link axis at 150 rad/s), and the collision
-monitor sees an impact within ~1 ms of when it did with the backward difference (6–13 ms
-after contact at K_e ≥ 1000).
+the same RMS speed noise: ‖h_v‖₂ ∝ ω_o^{3/2}, so ω_link = ω_o·(N_link/N_motor)^{2/3} =
+378 rad/s (:func:`link_bandwidth`). Its speed reaches the current only through the L1 law
+(8.9 ‰ p-p; 9.0 with the link axis at 150 rad/s), and the collision monitor sees an impact
+within ~1 ms of when it did with the backward difference (7–14 ms after contact at
+K_e ≥ 1000; 11–18 ms with the link at 150 rad/s). Equal worst-case noise (×4: 600 rad/s)
+was faster still, but then a sample one period late (``delay=1``) read as a contact.
 
 Discretisation. Per axis x = [p, v, a]: ṗ = v, v̇ = u + a, ȧ = 0, y = p, u = the model's
 known acceleration, held over the sample interval. The transition and input for an interval
@@ -325,11 +326,11 @@ class EstimatorSpec:
 
 
 def link_bandwidth(bandwidth_rad_s: float, motor_increments: int, link_increments: int) -> float:
-    """The link axis's bandwidth for the same worst-case speed noise (rad/s) as the motor's:
-    ‖h_v‖₁ ∝ ω_o and the noise ∝ ‖h_v‖₁·2π/N, so ω_link = ω_o·N_link/N_motor; never below
-    ω_o (a finer motor encoder does not slow the link axis: ω_o is what the loop needs) nor
-    above :data:`MAX_BANDWIDTH_RAD_S`."""
-    scaled = bandwidth_rad_s * link_increments / motor_increments
+    """The link axis's bandwidth for the same RMS speed noise (rad/s) as the motor's: the
+    noise is ‖h_v‖₂·2π/(N·√12) with ‖h_v‖₂ ∝ ω_o^{3/2}, so ω_link = ω_o·(N_link/N_motor)^{2/3};
+    never below ω_o (a finer motor encoder does not slow the link axis: ω_o is what the loop
+    needs) nor above :data:`MAX_BANDWIDTH_RAD_S`."""
+    scaled = bandwidth_rad_s * (link_increments / motor_increments) ** (2.0 / 3.0)
     return min(max(scaled, bandwidth_rad_s), MAX_BANDWIDTH_RAD_S)
 
 

@@ -172,13 +172,15 @@ def test_config_section_and_the_replaced_key() -> None:
 
 
 def test_link_axis_bandwidth_scales_with_the_encoders() -> None:
-    """Same worst-case speed noise on both axes: ‖h_v‖₁·2π/N equal at ω_link = ω_o·N_l/N_m."""
+    """Same RMS speed noise on both axes: ‖h_v‖₂·2π/N equal at ω_l = ω_o·(N_l/N_m)^(2/3)."""
     w_link = link_bandwidth(W_O, 2**17, 2**19)
-    assert w_link == 4 * W_O
+    assert w_link == pytest.approx(378.0, abs=0.1)
 
     def noise(w: float, n: int) -> float:
-        return float(np.sum(np.abs(TrackingObserver(T, w).speed_impulse_response()))) / n
+        h = TrackingObserver(T, w).speed_impulse_response()
+        return float(np.sqrt(np.sum(h * h))) / n
 
-    assert noise(w_link, 2**19) == pytest.approx(noise(W_O, 2**17), rel=0.05)
+    # ∝ ω^(3/2) holds for ω_o·T ≪ 1; at ω_o·T = 0.38 the discrete filter is 5 % quieter
+    assert noise(w_link, 2**19) == pytest.approx(noise(W_O, 2**17), rel=0.1)
     assert link_bandwidth(W_O, 2**20, 2**19) == W_O  # never slower than the motor axis
     assert link_bandwidth(W_O, 2**17, 2**31 - 1) == MAX_BANDWIDTH_RAD_S
