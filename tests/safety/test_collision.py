@@ -154,10 +154,13 @@ def test_a_static_push_is_detected_before_it_is_large() -> None:
     assert ev, "the push was never detected"
     k = ev[0]["cycle"]
     # a contact is τ̂ more than the threshold outside the load band: never below the
-    # threshold, and a static push (S = τ̂) at the latest at threshold·ρ_max
+    # threshold, and a static push (S = τ̂) at the latest at threshold·ρ_max. The link
+    # bounces on the wall (about every 67 ms), so the threshold is compared with the peak
+    # over the detector's lag (its 200 rad/s low-pass and 3 confirm cycles: 10 ms).
     co = res.config.collision
     static_nm = co.threshold_nm * co.max_load_ratio
-    assert co.threshold_nm < res.contact_torque_nm[k] <= static_nm
+    assert co.threshold_nm < max(res.contact_torque_nm[k - 10 : k + 1])
+    assert res.contact_torque_nm[k] <= static_nm
     assert sustained_contact_nm(res.contact_torque_nm, after_s=0.5) <= static_nm
     assert res.metrics()["faults"] == []
 
