@@ -11,36 +11,23 @@ map"). Unknown keys, wrong types and out-of-range values raise
 from __future__ import annotations
 
 import dataclasses
-import math
-import types
-import typing
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field
 from functools import cached_property
 from pathlib import Path
-from typing import Any, Literal, Union, get_args, get_origin
+from typing import Any, Literal
 
 import yaml
 
 from sea_hil.control.design import adaptive_gain_bound, lowpass_is_stable
+from sea_hil.control.estimators import EstimatorKind
 from sea_hil.errors import ConfigError
 from sea_hil.injection import InjectionPlan, InjectionSpecError, parse_plan
+from sea_hil.typed_config import NONNEG, POSITIVE, build, check_ranges, ranged
 
 ControllerKind = Literal["rrc", "l1rrc", "l1rrc-gc"]
 TrajectoryKind = Literal["step", "ramp", "sine", "file"]
 CollisionReaction = Literal["comply", "stop"]
-
-
-def _range(lo: float | None = None, hi: float | None = None, *, open_lo: bool = False) -> Any:
-    return {"lo": lo, "hi": hi, "open_lo": open_lo}
-
-
-def _f(default: Any, **limits: Any) -> Any:
-    return field(default=default, metadata=_range(**limits))
-
-
-POSITIVE = {"lo": 0.0, "open_lo": True}
-NONNEG = {"lo": 0.0}
 
 
 @dataclass(frozen=True)
@@ -48,26 +35,26 @@ class WallConfig:
     """A one-sided wall the link can hit (τ_dis = K_e(q − q0) in the paper)."""
 
     position_deg: float | None = None  # q0; null: no wall
-    stiffness_nm_per_rad: float = _f(1000.0, **NONNEG)  # K_e
-    damping_nm_s_per_rad: float = _f(0.0, **NONNEG)
+    stiffness_nm_per_rad: float = ranged(1000.0, **NONNEG)  # K_e
+    damping_nm_s_per_rad: float = ranged(0.0, **NONNEG)
 
 
 @dataclass(frozen=True)
 class PlantConfig:
     """The SEA (paper Table 1). ``load_kg`` is the true load; the controller assumes the nominal."""
 
-    motor_inertia_kg_m2: float = _f(0.294, **POSITIVE)  # J_m
-    link_inertia_kg_m2: float = _f(0.345, **POSITIVE)  # J_a with the nominal load
-    spring_stiffness_nm_per_rad: float = _f(125.478, **POSITIVE)  # K_f
-    gravity_torque_nm: float = _f(8.856, **NONNEG)  # G0 at q = 90° with the nominal load
-    nominal_load_kg: float = _f(1.5, **POSITIVE)  # m0
-    load_kg: float = _f(1.5, **POSITIVE)  # m, the true load
-    torque_constant_nm_per_permille: float = _f(0.094, **POSITIVE)  # K_t
-    viscous_friction_nm_s_per_rad: float = _f(4.082, **NONNEG)  # f_m
-    coulomb_friction_nm: float = _f(0.0, **NONNEG)
-    current_loop_bandwidth_rad_s: float = _f(6000.0, lo=100.0, hi=20000.0)
-    substeps: int = _f(10, lo=1, hi=1000)  # RK4 steps per control period
-    initial_position_deg: float = _f(0.0, lo=-360.0, hi=360.0)
+    motor_inertia_kg_m2: float = ranged(0.294, **POSITIVE)  # J_m
+    link_inertia_kg_m2: float = ranged(0.345, **POSITIVE)  # J_a with the nominal load
+    spring_stiffness_nm_per_rad: float = ranged(125.478, **POSITIVE)  # K_f
+    gravity_torque_nm: float = ranged(8.856, **NONNEG)  # G0 at q = 90° with the nominal load
+    nominal_load_kg: float = ranged(1.5, **POSITIVE)  # m0
+    load_kg: float = ranged(1.5, **POSITIVE)  # m, the true load
+    torque_constant_nm_per_permille: float = ranged(0.094, **POSITIVE)  # K_t
+    viscous_friction_nm_s_per_rad: float = ranged(4.082, **NONNEG)  # f_m
+    coulomb_friction_nm: float = ranged(0.0, **NONNEG)
+    current_loop_bandwidth_rad_s: float = ranged(6000.0, lo=100.0, hi=20000.0)
+    substeps: int = ranged(10, lo=1, hi=1000)  # RK4 steps per control period
+    initial_position_deg: float = ranged(0.0, lo=-360.0, hi=360.0)
     wall: WallConfig = field(default_factory=WallConfig)
 
 
@@ -75,23 +62,34 @@ class PlantConfig:
 class EncoderConfig:
     """Position resolution of the drive (motor, θ) and of the link encoder (q)."""
 
-    motor_increments_per_rev: int = _f(131072, lo=16, hi=2**31 - 1)
-    link_increments_per_rev: int = _f(524288, lo=16, hi=2**31 - 1)
+    motor_increments_per_rev: int = ranged(131072, lo=16, hi=2**31 - 1)
+    link_increments_per_rev: int = ranged(524288, lo=16, hi=2**31 - 1)
 
 
 @dataclass(frozen=True)
 class L1Config:
-    filter_T_s: float = _f(0.01, **POSITIVE)  # T of D(s) = 1/(s(Ts+1)³)
-    adaptive_gain: float = _f(10.0, **POSITIVE)  # K_a; stable iff K_a < 8/(9T)
+    filter_T_s: float = ranged(0.01, **POSITIVE)  # T of D(s) = 1/(s(Ts+1)³)
+    adaptive_gain: float = ranged(10.0, **POSITIVE)  # K_a; stable iff K_a < 8/(9T)
+
+
+@dataclass(frozen=True)
+class EstimatorConfig:
+    """Speed estimation for every law (sea_hil/control/estimators.py; README "Speed
+    estimation"). ``observer``: the motor axis's poles at −``bandwidth_rad_s``, the link
+    axis's scaled by link/motor encoder increments; ``difference``: backward differences,
+    low-passed at ``bandwidth_rad_s`` (0: none)."""
+
+    kind: EstimatorKind = "observer"
+    bandwidth_rad_s: float = ranged(150.0, lo=0.0, hi=5000.0)
 
 
 @dataclass(frozen=True)
 class ControllerConfig:
     kind: ControllerKind = "l1rrc"
-    period_s: float = _f(0.001, lo=1e-4, hi=0.01)  # T_s
-    dob_bandwidth_rad_s: float = _f(500.0, **POSITIVE)  # g_ob
-    velocity_cutoff_rad_s: float = _f(0.0, **NONNEG)  # 0: plain backward difference
-    actuation_delay_cycles: int = _f(1, lo=0, hi=10)  # CST drives apply at the next SYNC
+    period_s: float = ranged(0.001, lo=1e-4, hi=0.01)  # T_s
+    dob_bandwidth_rad_s: float = ranged(500.0, **POSITIVE)  # g_ob
+    actuation_delay_cycles: int = ranged(1, lo=0, hi=10)  # CST drives apply at the next SYNC
+    estimator: EstimatorConfig = field(default_factory=EstimatorConfig)
     l1: L1Config = field(default_factory=L1Config)
 
 
@@ -99,31 +97,31 @@ class ControllerConfig:
 class SafetyConfig:
     """Current limiter and watchdog limits (the limits of the run, not of the drive)."""
 
-    current_limit_permille: float = _f(2500.0, **POSITIVE)  # clamp, also sent as 0x6073
-    drive_rated_max_permille: float = _f(3000.0, **POSITIVE)  # the drive's own maximum
-    slew_limit_permille_per_s: float = _f(2.0e6, **POSITIVE)
-    i2t_continuous_permille: float = _f(1000.0, **POSITIVE)  # thermally sustainable current
-    i2t_time_constant_s: float = _f(30.0, **POSITIVE)  # motor winding thermal time constant
-    i2t_derated_permille: float = _f(1000.0, **POSITIVE)  # limit once the i²t budget is spent
-    stale_feedback_cycles: int = _f(3, lo=1, hi=1000)  # lockstep (and sim): cycles
+    current_limit_permille: float = ranged(2500.0, **POSITIVE)  # clamp, also sent as 0x6073
+    drive_rated_max_permille: float = ranged(3000.0, **POSITIVE)  # the drive's own maximum
+    slew_limit_permille_per_s: float = ranged(2.0e6, **POSITIVE)
+    i2t_continuous_permille: float = ranged(1000.0, **POSITIVE)  # thermally sustainable current
+    i2t_time_constant_s: float = ranged(30.0, **POSITIVE)  # motor winding thermal time constant
+    i2t_derated_permille: float = ranged(1000.0, **POSITIVE)  # limit once the i²t budget is spent
+    stale_feedback_cycles: int = ranged(3, lo=1, hi=1000)  # lockstep (and sim): cycles
     # Real time: a process stall of a few ms (seen here: up to 6 ms) must not read as a lost
     # device, so staleness is judged over this time instead; a lost device also stops its
     # heartbeat, which the heartbeat consumer detects on its own.
-    realtime_stale_feedback_ms: float = _f(50.0, **POSITIVE)
-    deadline_tolerance_us: float = _f(10_000.0, **POSITIVE)  # later than this: a miss
-    overrun_streak_cycles: int = _f(20, lo=1, hi=100000)
-    max_deflection_deg: float = _f(30.0, **POSITIVE)  # |θ − q|
+    realtime_stale_feedback_ms: float = ranged(50.0, **POSITIVE)
+    deadline_tolerance_us: float = ranged(10_000.0, **POSITIVE)  # later than this: a miss
+    overrun_streak_cycles: int = ranged(20, lo=1, hi=100000)
+    max_deflection_deg: float = ranged(30.0, **POSITIVE)  # |θ − q|
     # Trip limits of the link (q from hanging down). ±135°: 45° past horizontal on either
     # side, short of upright (±180°), where gravity no longer pulls the link back and a bench
     # arm meets its end stops; the paper's scenarios (0 → 90°) stay well inside.
-    link_min_deg: float = _f(-135.0, lo=-360.0, hi=360.0)
-    link_max_deg: float = _f(135.0, lo=-360.0, hi=360.0)
+    link_min_deg: float = ranged(-135.0, lo=-360.0, hi=360.0)
+    link_max_deg: float = ranged(135.0, lo=-360.0, hi=360.0)
     # q_d is clamped this far inside the trip limits (so a reference never trips the run)
-    reference_margin_deg: float = _f(5.0, lo=0.0, hi=90.0)
-    max_link_speed_dps: float = _f(1500.0, **POSITIVE)
+    reference_margin_deg: float = ranged(5.0, lo=0.0, hi=90.0)
+    max_link_speed_dps: float = ranged(1500.0, **POSITIVE)
     # Frozen encoder: one position bit-identical this many fresh cycles while the other moved
-    frozen_feedback_cycles: int = _f(20, lo=2, hi=100000)
-    frozen_travel_deg: float = _f(3.0, **POSITIVE)
+    frozen_feedback_cycles: int = ranged(20, lo=2, hi=100000)
+    frozen_travel_deg: float = ranged(3.0, **POSITIVE)
 
 
 @dataclass(frozen=True)
@@ -140,23 +138,23 @@ class CollisionConfig:
 
     enabled: bool = True
     reaction: CollisionReaction = "comply"
-    threshold_nm: float = _f(15.0, **POSITIVE)
-    confirm_cycles: int = _f(3, lo=1, hi=1000)  # samples in a row above the threshold
+    threshold_nm: float = ranged(15.0, **POSITIVE)
+    confirm_cycles: int = ranged(3, lo=1, hi=1000)  # samples in a row above the threshold
     # Real time on a jittery host: sample-time jitter shows in σ̂ as short spikes, so a
     # contact must last this long (at least confirm_cycles) before it counts.
-    realtime_confirm_ms: float = _f(15.0, **NONNEG)
-    release_nm: float = _f(5.0, **POSITIVE)
+    realtime_confirm_ms: float = ranged(15.0, **NONNEG)
+    release_nm: float = ranged(5.0, **POSITIVE)
     # free motion with a true load of min..max times the nominal one is never a contact
-    min_load_ratio: float = _f(0.5, lo=0.05, hi=1.0)
-    max_load_ratio: float = _f(1.5, lo=1.0, hi=20.0)
-    sigma_filter_rad_s: float = _f(200.0, **POSITIVE)  # low-pass of −J_a·σ̂22
-    residual_gain_rad_s: float = _f(100.0, **POSITIVE)  # K_o of the momentum residual (RRC)
+    min_load_ratio: float = ranged(0.5, lo=0.05, hi=1.0)
+    max_load_ratio: float = ranged(1.5, lo=1.0, hi=20.0)
+    sigma_filter_rad_s: float = ranged(200.0, **POSITIVE)  # low-pass of −J_a·σ̂22
+    residual_gain_rad_s: float = ranged(100.0, **POSITIVE)  # K_o of the momentum residual (RRC)
     # current limit while in contact (the lower of this and safety.current_limit_permille)
-    contact_current_permille: float = _f(300.0, **POSITIVE)
-    retreat_speed_dps: float = _f(20.0, **NONNEG)
-    max_retreat_deg: float = _f(15.0, **NONNEG)
-    release_time_s: float = _f(1.0, **NONNEG)
-    approach_speed_dps: float = _f(10.0, **POSITIVE)
+    contact_current_permille: float = ranged(300.0, **POSITIVE)
+    retreat_speed_dps: float = ranged(20.0, **NONNEG)
+    max_retreat_deg: float = ranged(15.0, **NONNEG)
+    release_time_s: float = ranged(1.0, **NONNEG)
+    approach_speed_dps: float = ranged(10.0, **POSITIVE)
 
 
 @dataclass(frozen=True)
@@ -165,7 +163,7 @@ class FaultsConfig:
     sets it."""
 
     spec: str = ""  # e.g. "drop=0.01,emcy=0x2310@1.5,wall=45:5000,load=2.25@1"
-    seed: int = _f(1, lo=0, hi=2**63 - 1)
+    seed: int = ranged(1, lo=0, hi=2**63 - 1)
 
     @cached_property
     def plan(self) -> InjectionPlan:
@@ -180,45 +178,45 @@ class ApproachConfig:
     ``tolerance_deg`` from the scenario's start at enable, hold it there for ``dwell_s``, move
     to the start at most at ``speed_dps`` and ``accel_dps2``, hold for ``dwell_s``, then run."""
 
-    speed_dps: float = _f(30.0, lo=0.0, hi=360.0, open_lo=True)  # peak reference speed, °/s
-    accel_dps2: float = _f(60.0, lo=0.0, hi=3600.0, open_lo=True)  # peak reference accel., °/s²
-    tolerance_deg: float = _f(0.5, lo=0.0, hi=10.0)  # closer than this: no approach, °
-    dwell_s: float = _f(0.5, lo=0.0, hi=60.0)  # hold before and after the move, s
+    speed_dps: float = ranged(30.0, lo=0.0, hi=360.0, open_lo=True)  # peak reference speed, °/s
+    accel_dps2: float = ranged(60.0, lo=0.0, hi=3600.0, open_lo=True)  # peak reference accel., °/s²
+    tolerance_deg: float = ranged(0.5, lo=0.0, hi=10.0)  # closer than this: no approach, °
+    dwell_s: float = ranged(0.5, lo=0.0, hi=60.0)  # hold before and after the move, s
 
 
 @dataclass(frozen=True)
 class ScenarioConfig:
     trajectory: TrajectoryKind = "step"
-    target_deg: float = _f(90.0, lo=-180.0, hi=180.0)  # step/ramp end point, sine amplitude
+    target_deg: float = ranged(90.0, lo=-180.0, hi=180.0)  # step/ramp end point, sine amplitude
     # q_d before the step (sine centre), °; "measured": where the link is at enable
-    start_deg: float | Literal["measured"] = _f(0.0, lo=-180.0, hi=180.0)
-    step_time_s: float = _f(0.0, **NONNEG)
-    ramp_speed_dps: float = _f(90.0, **POSITIVE)
-    sine_frequency_hz: float = _f(0.5, **POSITIVE)
+    start_deg: float | Literal["measured"] = ranged(0.0, lo=-180.0, hi=180.0)
+    step_time_s: float = ranged(0.0, **NONNEG)
+    ramp_speed_dps: float = ranged(90.0, **POSITIVE)
+    sine_frequency_hz: float = ranged(0.5, **POSITIVE)
     file: str | None = None  # CSV of t_s,q_d_deg for trajectory "file"
-    duration_s: float = _f(3.0, lo=0.01, hi=86400.0)
+    duration_s: float = ranged(3.0, lo=0.01, hi=86400.0)
 
 
 @dataclass(frozen=True)
 class IdentityConfig:
     """0x1018 a device must report, else bring-up refuses it (exit 3); null: any value."""
 
-    vendor_id: int | None = _f(None, lo=0, hi=2**32 - 1)
-    product_code: int | None = _f(None, lo=0, hi=2**32 - 1)
-    revision: int | None = _f(None, lo=0, hi=2**32 - 1)
+    vendor_id: int | None = ranged(None, lo=0, hi=2**32 - 1)
+    product_code: int | None = ranged(None, lo=0, hi=2**32 - 1)
+    revision: int | None = ranged(None, lo=0, hi=2**32 - 1)
 
 
 @dataclass(frozen=True)
 class CanConfig:
     """CANopen node ids and timing (defaults: ARCHITECTURE.md, "CAN object map")."""
 
-    drive_node: int = _f(1, lo=1, hi=127)
-    encoder_node: int = _f(2, lo=1, hi=127)
-    controller_node: int = _f(127, lo=1, hi=127)  # the controller's heartbeat id
-    heartbeat_period_ms: int = _f(100, lo=1, hi=65535)  # 0x1017 of every node
-    heartbeat_timeout_ms: int = _f(300, lo=1, hi=65535)  # 0x1016: consumer time
-    sdo_timeout_s: float = _f(0.5, **POSITIVE)
-    feedback_timeout_s: float = _f(1.0, **POSITIVE)  # lockstep: wait for TPDOs this long
+    drive_node: int = ranged(1, lo=1, hi=127)
+    encoder_node: int = ranged(2, lo=1, hi=127)
+    controller_node: int = ranged(127, lo=1, hi=127)  # the controller's heartbeat id
+    heartbeat_period_ms: int = ranged(100, lo=1, hi=65535)  # 0x1017 of every node
+    heartbeat_timeout_ms: int = ranged(300, lo=1, hi=65535)  # 0x1016: consumer time
+    sdo_timeout_s: float = ranged(0.5, **POSITIVE)
+    feedback_timeout_s: float = ranged(1.0, **POSITIVE)  # lockstep: wait for TPDOs this long
     # EDS/DCF files of the devices (relative to the working directory); None: ours, shipped in
     # drivers/ (cia402/sea_drive.eds, cia406/link_encoder.eds). The host plans its PDOs from them.
     drive_eds: str | None = None
@@ -228,7 +226,7 @@ class CanConfig:
     # 0x6000 bit 0: the link encoder counts against the link's positive direction (mounting)
     encoder_invert_direction: bool = False
     # 0x6003 at bring-up: the link position then reads this (the link zero); null: no preset
-    encoder_preset_increments: int | None = _f(None, lo=-(2**31), hi=2**31 - 1)
+    encoder_preset_increments: int | None = ranged(None, lo=-(2**31), hi=2**31 - 1)
 
 
 DEFAULT_BITRATE = 1_000_000  # bit/s: what a bus gets, and bus-load figures assume, unless set
@@ -245,7 +243,7 @@ class BusConfig:
 
     interface: str | None = None  # e.g. socketcan, pcan, slcan
     channel: str | None = None  # e.g. can0
-    bitrate: int | None = _f(None, lo=10_000, hi=1_000_000)  # bit/s (nominal)
+    bitrate: int | None = ranged(None, lo=10_000, hi=1_000_000)  # bit/s (nominal)
     fd: bool | None = None  # open the bus in CAN FD mode (frames stay classic CANopen)
     options: dict[str, BusOption] = field(default_factory=dict)  # more can.Bus keywords
 
@@ -297,10 +295,10 @@ def load_config(path: str | Path | Sequence[str | Path] | None) -> Config:
         except OSError as exc:
             raise ConfigError(f"{src}: cannot read: {exc.strerror or exc}") from None
         data = _parse_yaml(text, src)
-        validate(_build(Config, data, src, ""), src)  # each file is checked on its own
+        validate(build(Config, data, src, "", _REPLACED), src)  # each file is checked on its own
         _merge(merged, data)
     source = " + ".join(str(p) for p in paths) or "<defaults>"
-    return validate(_build(Config, merged, source, ""), source)
+    return validate(build(Config, merged, source, "", _REPLACED), source)
 
 
 def _merge(into: dict[str, Any], data: Mapping[str, Any]) -> None:
@@ -313,7 +311,7 @@ def _merge(into: dict[str, Any], data: Mapping[str, Any]) -> None:
 
 def parse_config(text: str, source: str = "<string>") -> Config:
     """Parse YAML text into a validated Config; see :func:`load_config`."""
-    return validate(_build(Config, _parse_yaml(text, source), source, ""), source)
+    return validate(build(Config, _parse_yaml(text, source), source, "", _REPLACED), source)
 
 
 def _parse_yaml(text: str, source: str) -> Any:
@@ -341,7 +339,7 @@ def override(cfg: Config, source: str, **paths: Any) -> Config:
         if leaf not in node:
             raise ConfigError(f"{source}: {dotted}: unknown key")
         node[leaf] = value
-    return validate(_build(Config, data, source, ""), source)
+    return validate(build(Config, data, source, "", _REPLACED), source)
 
 
 def to_dict(cfg: Any) -> dict[str, Any]:
@@ -355,102 +353,16 @@ def to_yaml(cfg: Config) -> str:
     return yaml.safe_dump(to_dict(cfg), sort_keys=False, default_flow_style=False)
 
 
-def _type_name(tp: Any) -> str:
-    if get_origin(tp) is Literal:
-        return " | ".join(repr(a) for a in get_args(tp))
-    if get_origin(tp) in (Union, types.UnionType):
-        return " or ".join("null" if a is type(None) else _type_name(a) for a in get_args(tp))
-    return {float: "number", int: "integer", bool: "boolean", str: "string"}.get(
-        tp, getattr(tp, "__name__", str(tp))
-    )
-
-
-def _build(cls: Any, data: Any, source: str, path: str) -> Any:
-    where = f"{source}: {path or '<top level>'}"
-    if not isinstance(data, Mapping):
-        raise ConfigError(f"{where}: expected a mapping, got {type(data).__name__}")
-    hints = typing.get_type_hints(cls)
-    fields = {f.name: f for f in dataclasses.fields(cls)}
-    for key in data:
-        if key not in fields:
-            known = ", ".join(fields)
-            raise ConfigError(
-                f"{source}: {path + '.' if path else ''}{key}: unknown key (known: {known})"
-            )
-    kwargs = {}
-    for name, value in data.items():
-        kwargs[name] = _value(hints[name], value, source, f"{path + '.' if path else ''}{name}")
-    return cls(**kwargs)
-
-
-def _value(tp: Any, value: Any, source: str, path: str) -> Any:
-    where = f"{source}: {path}"
-    origin = get_origin(tp)
-    if dataclasses.is_dataclass(tp):
-        return _build(tp, value, source, path)
-    if origin in (Union, types.UnionType):
-        args = get_args(tp)
-        if value is None and type(None) in args:
-            return None
-        for arg in args:
-            if arg is type(None):
-                continue
-            try:
-                return _value(arg, value, source, path)
-            except ConfigError:
-                pass
-        raise ConfigError(f"{where}: expected {_type_name(tp)}, got {value!r}")
-    if origin is Literal:
-        if value not in get_args(tp):
-            raise ConfigError(f"{where}: expected one of {_type_name(tp)}, got {value!r}")
-        return value
-    if tp is bool:
-        if not isinstance(value, bool):
-            raise ConfigError(f"{where}: expected true or false, got {value!r}")
-        return value
-    if tp is int:
-        if isinstance(value, bool) or not isinstance(value, int):
-            raise ConfigError(f"{where}: expected an integer, got {value!r}")
-        return value
-    if tp is float:
-        if isinstance(value, bool) or not isinstance(value, (int, float)):
-            raise ConfigError(f"{where}: expected a number, got {value!r}")
-        if not math.isfinite(value):
-            raise ConfigError(f"{where}: must be finite, got {value!r}")
-        return float(value)
-    if origin is dict:
-        if not isinstance(value, Mapping):
-            raise ConfigError(f"{where}: expected a mapping, got {value!r}")
-        key_tp, value_tp = get_args(tp)
-        return {_value(key_tp, k, source, path): _value(value_tp, v, source, f"{path}.{k}")
-                for k, v in value.items()}  # fmt: skip
-    if tp is str:
-        if not isinstance(value, str):
-            raise ConfigError(f"{where}: expected a string, got {value!r}")
-        return value
-    raise ConfigError(f"{where}: unsupported type {tp!r}")  # pragma: no cover
-
-
-def _check_ranges(obj: Any, source: str, path: str) -> None:
-    for f in dataclasses.fields(obj):
-        value = getattr(obj, f.name)
-        key = f"{path + '.' if path else ''}{f.name}"
-        if dataclasses.is_dataclass(value):
-            _check_ranges(value, source, key)
-            continue
-        lo, hi = f.metadata.get("lo"), f.metadata.get("hi")
-        if value is None or isinstance(value, (bool, str)):
-            continue
-        if lo is not None and (value <= lo if f.metadata.get("open_lo") else value < lo):
-            op = ">" if f.metadata.get("open_lo") else "≥"
-            raise ConfigError(f"{source}: {key}: must be {op} {lo:g}, got {value:g}")
-        if hi is not None and value > hi:
-            raise ConfigError(f"{source}: {key}: must be ≤ {hi:g}, got {value:g}")
+# keys that were removed: what replaces them ({} is the value given)
+_REPLACED = {
+    "controller.velocity_cutoff_rad_s": "replaced by controller.estimator (for the old "
+    "behaviour: kind: difference, bandwidth_rad_s: {}); see CHANGELOG",
+}
 
 
 def validate(cfg: Config, source: str) -> Config:
     """Check ranges and cross-field rules; returns ``cfg`` or raises ConfigError."""
-    _check_ranges(cfg, source, "")
+    check_ranges(cfg, source)
     s, c, sc = cfg.safety, cfg.controller, cfg.scenario
     if s.current_limit_permille > s.drive_rated_max_permille:
         raise ConfigError(
@@ -475,6 +387,10 @@ def validate(cfg: Config, source: str) -> Config:
     if c.l1.filter_T_s < c.period_s:
         raise ConfigError(
             f"{source}: controller.l1.filter_T_s: must be ≥ controller.period_s ({c.period_s:g} s)"
+        )
+    if c.estimator.kind == "observer" and c.estimator.bandwidth_rad_s <= 0.0:
+        raise ConfigError(
+            f"{source}: controller.estimator.bandwidth_rad_s: must be > 0 for kind 'observer'"
         )
     if sc.trajectory == "file" and not sc.file:
         raise ConfigError(f"{source}: scenario.file: required when scenario.trajectory is 'file'")
