@@ -12,7 +12,7 @@ from sea_hil.control.rrc import RrcController
 from sea_hil.cycle import ControlCycle
 from sea_hil.model.schedule import ScheduledSeaModel
 from sea_hil.model.sea import SeaModel, SeaParams
-from sea_hil.safety.collision import CollisionMonitor, CollisionParams, Detector
+from sea_hil.safety.collision import CollisionMonitor, CollisionParams
 from sea_hil.safety.guard import Guard
 from sea_hil.safety.limiter import CurrentLimiter
 from sea_hil.safety.watchdog import Watchdog, WatchdogLimits
@@ -73,14 +73,16 @@ def sea_params(cfg: Config) -> SeaParams:
 def make_model(cfg: Config) -> SeaModel:
     """The true plant, at rest at its initial position (holding its own gravity).
 
-    With ``load=KG@T`` items in ``faults.spec`` the load changes at those times (the same
-    model serves ``sim`` and the emulator, so both see the same plant).
+    With ``load=KG@T`` items in ``faults.spec`` the load changes at those times, and a
+    ``wall=…@T+D`` item's wall is there only in its window (the same model serves ``sim`` and
+    the emulator, so both see the same plant).
     """
     params, period_s, substeps = sea_params(cfg), cfg.controller.period_s, cfg.plant.substeps
     loads = cfg.faults.plan.load_changes()
+    window = cfg.faults.plan.wall_window_ns()
     model = (
-        ScheduledSeaModel(params, period_s, substeps, loads)
-        if loads
+        ScheduledSeaModel(params, period_s, substeps, loads, window)
+        if loads or window is not None
         else SeaModel(params, period_s, substeps)
     )
     model.reset(model.static_state(math.radians(cfg.plant.initial_position_deg)))
@@ -121,33 +123,30 @@ def make_guard(cfg: Config, realtime: bool = False) -> Guard:
 
 
 def make_collision_monitor(cfg: Config, realtime: bool = False) -> CollisionMonitor | None:
-    """The collision monitor of ``cfg.collision`` (None when disabled): σ̂22 for L1-RRC, the
-    momentum residual for RRC, on the nominal plant the controller assumes."""
+    """The collision monitor of ``cfg.collision`` (None when disabled), on the nominal plant
+    the controller assumes; the same detector for every controller."""
     c, p = cfg.collision, cfg.plant
     confirm = c.confirm_cycles
     if realtime:
         confirm = max(confirm, math.ceil(c.realtime_confirm_ms * 1e-3 / cfg.controller.period_s))
     if not c.enabled:
         return None
-    kind = cfg.controller.kind
     return CollisionMonitor(
         CollisionParams(
             period_s=cfg.controller.period_s,
-            motor_inertia_kg_m2=p.motor_inertia_kg_m2,
             link_inertia_kg_m2=p.link_inertia_kg_m2,
             spring_nm_per_rad=p.spring_stiffness_nm_per_rad,
             gravity_torque_nm=p.gravity_torque_nm,
-            sigma_includes_gravity=kind == "l1rrc",
-            compliant_override=kind != "rrc",  # RRC is its own compliant mode
+            nominal_load_kg=p.nominal_load_kg,
             stop=c.reaction == "stop",
-            detector=Detector.RESIDUAL if kind == "rrc" else Detector.SIGMA,
             threshold_nm=c.threshold_nm,
             confirm_cycles=confirm,
             release_nm=c.release_nm,
             min_load_ratio=c.min_load_ratio,
             max_load_ratio=c.max_load_ratio,
-            filter_rad_s=c.sigma_filter_rad_s,
             residual_gain_rad_s=c.residual_gain_rad_s,
+            payload_time_constant_s=c.payload_time_constant_s,
+            prior_weight_nm2=c.prior_weight_nm2,
             contact_current_permille=c.contact_current_permille,
             retreat_speed_rad_s=math.radians(c.retreat_speed_dps),
             release_time_s=c.release_time_s,

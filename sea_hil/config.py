@@ -130,27 +130,28 @@ class SafetyConfig:
 class CollisionConfig:
     """Collision detection and reaction (sea_hil/safety/collision.py), on by default.
 
-    Detector: −J_a·σ̂22 (less the nominal gravity) for L1-RRC, a momentum residual for RRC;
-    contact when it lies more than ``threshold_nm`` outside what a load between
-    ``min_load_ratio`` and ``max_load_ratio`` times the nominal explains. Reaction
-    ``comply``: L1-RRC's adaptive law off for the rest of the run (RRC drives the motor),
-    reference clamped at the contact and backed off, current limited, slow re-approach after
-    ``release_time_s`` without contact; ``stop``: latch a fault (zero current, quick stop).
+    Detector: the spring torque K_f(θ − q) less ρ̂ times the nominal link torque
+    J_a·q̈ + G0·sin q, with ρ̂ the payload ratio learned online (slowly: a contact is sudden);
+    contact when it lies more than ``threshold_nm`` beyond what the payload's remaining
+    uncertainty explains. Reaction ``comply``: the controller frozen (its non-adaptive part
+    drives), reference clamped at the contact and backed off, current limited; after
+    ``release_time_s`` without contact the controller resumes and the reference creeps back;
+    ``stop``: latch a fault (zero current, quick stop). README "Collision" has the numbers.
     """
 
     enabled: bool = True
     reaction: CollisionReaction = "comply"
-    threshold_nm: float = _f(15.0, **POSITIVE)
+    threshold_nm: float = _f(6.0, **POSITIVE)
     confirm_cycles: int = _f(3, lo=1, hi=1000)  # samples in a row above the threshold
-    # Real time on a jittery host: sample-time jitter shows in σ̂ as short spikes, so a
-    # contact must last this long (at least confirm_cycles) before it counts.
+    # Real time on a jittery host: a contact must last this long (at least confirm_cycles)
     realtime_confirm_ms: float = _f(15.0, **NONNEG)
-    release_nm: float = _f(5.0, **POSITIVE)
-    # free motion with a true load of min..max times the nominal one is never a contact
-    min_load_ratio: float = _f(0.5, lo=0.05, hi=1.0)
-    max_load_ratio: float = _f(1.5, lo=1.0, hi=20.0)
-    sigma_filter_rad_s: float = _f(200.0, **POSITIVE)  # low-pass of −J_a·σ̂22
-    residual_gain_rad_s: float = _f(100.0, **POSITIVE)  # K_o of the momentum residual (RRC)
+    release_nm: float = _f(3.0, **POSITIVE)
+    # the payload range the estimate may take, as ratios to the nominal load
+    min_load_ratio: float = _f(0.2, lo=0.05, hi=1.0)
+    max_load_ratio: float = _f(5.0, lo=1.0, hi=20.0)
+    residual_gain_rad_s: float = _f(100.0, **POSITIVE)  # K_o, bandwidth of the residual
+    payload_time_constant_s: float = _f(2.0, **POSITIVE)  # τ_ρ of the payload estimate
+    prior_weight_nm2: float = _f(1.0, **POSITIVE)  # ε: weight of the prior ρ = 1, (N·m)²
     # current limit while in contact (the lower of this and safety.current_limit_permille)
     contact_current_permille: float = _f(300.0, **POSITIVE)
     retreat_speed_dps: float = _f(20.0, **NONNEG)

@@ -131,6 +131,12 @@ class CycleRecord:
         return math.nan if c is None else c.torque_nm
 
     @property
+    def payload_kg_estimate(self) -> float:
+        """The collision monitor's payload estimate m̂, kg (NaN: none)."""
+        c = self.safe.status.collision
+        return math.nan if c is None else c.payload_kg
+
+    @property
     def safety_status(self) -> str:
         return "OK" if self.safe.status.ok else "FAULT"
 
@@ -195,6 +201,17 @@ class ControlCycle:
             self.controller.reset(at=(q_rad, theta_rad))
         return self.reference((t_ns - self.scenario_t0_ns) * 1e-9)
 
+    def _freeze_on_contact(self, safe: SafeCommand) -> None:
+        """The collision reaction freezes the controller from the next sample on while in
+        contact, and resumes it when the contact is over."""
+        mon = self.guard.collision
+        if mon is None or safe.status.collision is None:
+            return
+        if mon.freeze and not self.controller.frozen:
+            self.controller.freeze()
+        elif not mon.freeze and self.controller.frozen:
+            self.controller.resume()
+
     def step(
         self,
         k: int,
@@ -225,6 +242,7 @@ class ControlCycle:
         estimates = self.controller.estimates()
         safe = self.guard.apply(cmd, obs, health, estimates)
         self._last_torque = safe.torque_nm
+        self._freeze_on_contact(safe)
         return CycleRecord(
             k,
             t_ns,

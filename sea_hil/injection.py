@@ -10,7 +10,7 @@ so a lockstep run is reproducible.
 item                side      effect
 ==================  ========  ================================================================
 ``wall=DEG:KE``     plant     a one-sided wall at q0 = DEG with stiffness KE N·m/rad
-                              (replaces ``plant.wall``; no window)
+                              (replaces ``plant.wall``; ``@T+D``: there from T for D s)
 ``load=KG@T``       plant     the true load becomes KG at T (gravity and link inertia jump)
 ``drop=P``          device    each TPDO is lost with probability P (``drop=1@T+D``: a burst)
 ``delay=N``         device    TPDOs reach the bus N SYNC periods late
@@ -28,7 +28,7 @@ item                side      effect
 ``sim`` applies the plant side; ``emulate`` the plant and device sides; ``run`` the host side;
 an in-process run (``demo``, tests) all of them. The config loader parses the spec once
 (``FaultsConfig.plan``); the plant side is the model :func:`sea_hil.build.make_model` builds
-(``sea_hil.model.schedule`` for load changes), so ``sim`` and the emulator see the same plant;
+(``sea_hil.model.schedule`` for load changes and a wall's window), so ``sim`` and the emulator see the same plant;
 the device and host sides live in ``sea_hil.runtime.inject``, wired in by the session.
 
 An *injection* is an item of this spec; a *trip* is what the safety layer latches in reply.
@@ -71,7 +71,7 @@ class _Kind:
 
 
 KINDS: dict[str, _Kind] = {
-    "wall": _Kind(Side.PLANT, "wall", window=False),
+    "wall": _Kind(Side.PLANT, "wall"),
     "load": _Kind(Side.PLANT, "float", needs_time=True),
     "drop": _Kind(Side.DEVICE, "float"),
     "delay": _Kind(Side.DEVICE, "int"),
@@ -154,6 +154,17 @@ class InjectionPlan:
             return None
         deg, ke = walls[-1].value
         return float(deg), float(ke)
+
+    def wall_window_ns(self) -> tuple[int, int | None] | None:
+        """(start, end or None: to the end) in ns since the run's start of the last ``wall=``
+        item with a time window; None: no window (the wall is there for the whole run)."""
+        walls = self.named("wall")
+        if not walls or walls[-1].start_s is None:
+            return None
+        w = walls[-1]
+        start = round((w.start_s or 0.0) * 1e9)
+        end = None if w.duration_s is None else start + round(w.duration_s * 1e9)
+        return start, end
 
     def load_changes(self) -> list[tuple[int, float]]:
         """(t_ns since the run's start, load_kg) of every ``load=`` item, in spec order."""

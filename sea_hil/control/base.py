@@ -61,6 +61,8 @@ class Controller(ABC):
             [0.0] * timing.actuation_delay_cycles, maxlen=timing.actuation_delay_cycles or None
         )
         self._last = Estimates(0.0, 0.0, 0.0, NAN, (NAN, NAN, NAN), (NAN, NAN, NAN, NAN), 0.0, 0.0)
+        self.frozen = False  # ``freeze``: the non-adaptive part drives, the law's state kept
+        self._resume_pending = False
 
     def reset(self, at: tuple[float, float] | None = None) -> None:
         """Forget all history, as at power-up (``at`` None).
@@ -79,6 +81,17 @@ class Controller(ABC):
         n = self.timing.actuation_delay_cycles
         self._torque_history = deque([spring_nm] * n, maxlen=n or None)
         self._reset_law(at)
+        self.frozen = self._resume_pending = False
+
+    def freeze(self) -> None:
+        """Hold the law's own (adaptive) state; until ``resume`` the non-adaptive part
+        (``_frozen_acceleration``) drives the motor. The speed estimates and DOb run on."""
+        self.frozen, self._resume_pending = True, False
+
+    def resume(self) -> None:
+        """Back to the full law at the next sample, re-initialised there (no jump, no windup)."""
+        if self.frozen:
+            self.frozen, self._resume_pending = False, True
 
     def step(self, obs: Observation) -> TorqueRequest:
         """One control period: observation at sample k → motor torque command (N·m)."""
@@ -99,7 +112,13 @@ class Controller(ABC):
         else:
             acted = obs.last_torque_nm
         tau_dob = self._dob.update(acted, dtheta)
-        u, u1, u2 = self._acceleration(obs, dq, dtheta)
+        if self._resume_pending:
+            self._resume_pending = False
+            self._resume_law(obs)
+        if self.frozen:
+            u, u1, u2 = self._frozen_acceleration(obs, dq, dtheta)
+        else:
+            u, u1, u2 = self._acceleration(obs, dq, dtheta)
         self._last = self._estimates(dq, dtheta, tau_dob, u1, u2)
         return TorqueRequest(self.plant.motor_inertia_kg_m2 * u + tau_dob)
 
@@ -112,6 +131,15 @@ class Controller(ABC):
         self, obs: Observation, dq: float, dtheta: float
     ) -> tuple[float, float, float]:
         """Motor acceleration (u, u1, u2) in rad/s² for this sample."""
+
+    def _frozen_acceleration(
+        self, obs: Observation, dq: float, dtheta: float
+    ) -> tuple[float, float, float]:
+        """The non-adaptive part while frozen (a memoryless law: the law itself)."""
+        return self._acceleration(obs, dq, dtheta)
+
+    def _resume_law(self, obs: Observation) -> None:
+        """Re-initialise the law's own state on resuming (a memoryless law: nothing)."""
 
     @abstractmethod
     def _reset_law(self, at: tuple[float, float] | None) -> None:

@@ -28,6 +28,7 @@ import numpy as np
 from sea_hil.control import design
 from sea_hil.control.base import Controller, NominalPlant, Timing
 from sea_hil.control.design import Array
+from sea_hil.control.rrc import rrc_acceleration
 from sea_hil.errors import ConfigError
 from sea_hil.signals import Estimates, Observation
 
@@ -94,6 +95,20 @@ class L1RrcController(Controller):
         if at is not None:
             self._x_hat, self._z, self._sigma = self._equilibrium(*at)
             self._started = True
+
+    def _frozen_acceleration(
+        self, obs: Observation, dq: float, dtheta: float
+    ) -> tuple[float, float, float]:
+        """Frozen: RRC (eq. 2) with the nominal gravity; x̂, z, d̂ are not advanced."""
+        u = rrc_acceleration(self.gains, self.plant, obs, dtheta)
+        return u, u, 0.0
+
+    def _resume_law(self, obs: Observation) -> None:
+        """Resume from the adaptive state's equilibrium at the measured (q, θ): u2 starts at
+        the value that holds the link there, so the command does not jump and nothing the
+        law would have integrated while frozen is carried over."""
+        self._x_hat, self._z, self._sigma = self._equilibrium(obs.q_rad, obs.theta_rad)
+        self._started = True
 
     def _equilibrium(
         self, q: float, theta: float

@@ -7,6 +7,20 @@ from sea_hil.control.design import RrcGains
 from sea_hil.signals import Observation
 
 
+def rrc_acceleration(
+    gains: RrcGains, plant: NominalPlant, obs: Observation, dtheta: float
+) -> float:
+    """u = K_p(θ_d − θ) − K_v·θ̇ + K_r(G − K_f(θ − q)), θ_d = q_d + G/K_f (rad/s²)."""
+    k_f = plant.spring_nm_per_rad
+    grav = plant.gravity_nm(obs.q_rad)
+    theta_d = obs.q_d_rad + grav / k_f
+    return (
+        gains.K_p * (theta_d - obs.theta_rad)
+        - gains.K_v * dtheta
+        + gains.K_r * (grav - k_f * (obs.theta_rad - obs.q_rad))
+    )
+
+
 class RrcController(Controller):
     """u = K_p(θ_d − θ) − K_v·θ̇ + K_r(G − K_f(θ − q)), θ_d = q_d + G/K_f.
 
@@ -26,13 +40,5 @@ class RrcController(Controller):
     def _acceleration(
         self, obs: Observation, dq: float, dtheta: float
     ) -> tuple[float, float, float]:
-        g = self.gains
-        k_f = self.plant.spring_nm_per_rad
-        grav = self.plant.gravity_nm(obs.q_rad)
-        theta_d = obs.q_d_rad + grav / k_f
-        u = (
-            g.K_p * (theta_d - obs.theta_rad)
-            - g.K_v * dtheta
-            + g.K_r * (grav - k_f * (obs.theta_rad - obs.q_rad))
-        )
+        u = rrc_acceleration(self.gains, self.plant, obs, dtheta)
         return u, u, 0.0

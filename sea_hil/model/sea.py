@@ -88,6 +88,7 @@ class SeaModel:
         self._Ke = p.wall_stiffness_nm_per_rad
         self._De = p.wall_damping_nm_s_per_rad
         self._wall_side = 1.0
+        self.wall_present = True  # False: the wall is away (``ScheduledSeaModel`` switches it)
         self.external_torque_nm = 0.0  # extra link-side torque τ_ext, set by scenarios
         self.state = SeaState()
 
@@ -99,7 +100,7 @@ class SeaModel:
 
     def contact_torque_nm(self, q: float, dq: float) -> float:
         """Torque the wall exerts against the link's motion into it (≥ 0, N·m)."""
-        if self._q0 is None:
+        if self._q0 is None or not self.wall_present:
             return 0.0
         pen = (q - self._q0) * self._wall_side
         if pen <= 0.0:
@@ -134,7 +135,7 @@ class SeaModel:
         # as much as the arithmetic). Wall and Coulomb terms only when the plant has them.
         Kf, G, ext, Kt, fm = self._Kf, self._G, self.external_torque_nm, self._Kt, self._fm
         inv_Ja, inv_Jm, wc = self._inv_Ja, self._inv_Jm, self._wc
-        wall = self._wall_link_torque if self._q0 is not None else None
+        wall = self._wall_link_torque if self._q0 is not None and self.wall_present else None
         coulomb = self._coulomb_torque if self._tc else None
         sin = math.sin
         u = current_cmd_permille

@@ -90,6 +90,10 @@ STATE_FIELDS: tuple[Field, ...] = (
     Field("torque_cmd_nm", _N, "the motor torque sent after the safety limits, N·m"),
     Field("phase", _S, "run phase: hold, approach, settle (the first motion) or scenario"),
     Field("reference_clamped", _B, "q_d was beyond a soft limit and clamped to it"),
+    # the collision monitor (sea_hil/safety/collision.py)
+    Field("collision_state", _S, "collision monitor: free, contact, recover (off: none)"),
+    Field("contact_torque_estimate_nm", _N, "external link torque estimate τ̂, N·m"),
+    Field("payload_kg_estimate", _N, "payload estimate m̂ of the collision monitor, kg"),
 )
 
 #: ``/sea/timing``: one record per control cycle.

@@ -1,7 +1,7 @@
 """The guard: collision reaction, watchdog, current limiter, applied to every cycle.
 
 reference q_d ─► collision reaction (clamp at a contact) ─► the controller gets it;
-TorqueRequest (N·m) ─► collision monitor (σ̂22 or residual; reaction ``stop`` latches a fault)
+TorqueRequest (N·m) ─► collision monitor (payload-aware residual; ``stop`` latches a fault)
 ─► watchdog (latched fault → zero current, quick stop) ─► N·m → ‰ through K_t
 ─► current limiter (lowered while in contact) ─► SafeCommand.
 """
@@ -96,11 +96,15 @@ class Guard:
         """Limit ``cmd`` for this cycle; never raises, whatever the inputs.
 
         ``estimates``: the controller's, after this cycle's step (the collision monitor reads
-        σ̂22 and the link speed from them); None skips collision monitoring this cycle.
+        the link speed from them); None skips collision monitoring this cycle. The caller
+        freezes the controller while ``collision.freeze`` holds (``ControlCycle``).
         """
         speed = 0.0
+        dt_s: float | None = None  # the actual sample interval (None: the period)
         if self._prev_q is not None and obs.fresh:
             dt_ns = obs.t_ns - self._prev_t_ns
+            if dt_ns != self._period_ns:
+                dt_s = max(dt_ns, 1) * 1e-9
             if dt_ns == self._period_ns:
                 speed = (obs.q_rad - self._prev_q) * self._inv_T
             else:  # real time: a late sample (a stall) is not a speed spike
@@ -122,17 +126,11 @@ class Guard:
         cap: float | None = None
         mon = self.collision
         if mon is not None and estimates is not None and wd.trip is None:
-            coll = mon.update(
-                obs.q_rad, obs.theta_rad, estimates.dq_rad_s, estimates.sigma2[1], fresh
-            )
+            coll = mon.update(obs.q_rad, obs.theta_rad, estimates.dq_rad_s, fresh, dt_s)
             if coll.in_contact and coll.event is not None and mon.p.stop:
                 wd.latch(TripReason.COLLISION, coll.event, obs.t_ns)
             cap = mon.current_cap_permille
         request_nm = cmd.torque_nm
-        if mon is not None and estimates is not None and mon.compliant:
-            request_nm = mon.compliant_torque_nm(
-                obs.q_rad, obs.theta_rad, estimates.dtheta_rad_s, estimates.dob_torque_nm
-            )
         trip = wd.check(
             obs.t_ns,
             fresh,

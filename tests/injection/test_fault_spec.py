@@ -48,7 +48,7 @@ def test_a_spec_parses_into_sides_windows_and_values() -> None:
         ("emcy=nope@1", "error code"),
         ("load=2@1+0.5", "takes @T only"),
         ("wall=45", "DEG:STIFFNESS"),
-        ("wall=45:1000@1", "no time window"),
+        ("wall=45:1000@-1", "must be ≥ 0"),
         ("drop=0.1@-1", "≥ 0"),
         ("drop=0.1@1+0", "> 0"),
         ("rxerror=1@1", "takes no value"),
