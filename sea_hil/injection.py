@@ -28,7 +28,8 @@ item                side      effect
 ``sim`` applies the plant side; ``emulate`` the plant and device sides; ``run`` the host side;
 an in-process run (``demo``, tests) all of them. The config loader parses the spec once
 (``FaultsConfig.plan``); the plant side is the model :func:`sea_hil.build.make_model` builds
-(``sea_hil.model.schedule`` for load changes and a wall's window), so ``sim`` and the emulator see the same plant;
+(``sea_hil.model.schedule`` for load changes and a wall's window), so ``sim`` and the
+emulator see the same plant;
 the device and host sides live in ``sea_hil.runtime.inject``, wired in by the session.
 
 An *injection* is an item of this spec; a *trip* is what the safety layer latches in reply.

@@ -138,7 +138,7 @@ class Controller(ABC):
         """The non-adaptive part while frozen (a memoryless law: the law itself)."""
         return self._acceleration(obs, dq, dtheta)
 
-    def _resume_law(self, obs: Observation) -> None:
+    def _resume_law(self, obs: Observation) -> None:  # noqa: B027 (optional hook)
         """Re-initialise the law's own state on resuming (a memoryless law: nothing)."""
 
     @abstractmethod

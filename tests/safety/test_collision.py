@@ -69,10 +69,10 @@ def test_wall_contact_is_stable_and_bounded_in_sim(kind: str, stiffness: float) 
     assert 0 <= events[0]["cycle"] - k0 <= 70  # K_e = 100 pushes slowly: ≤ 70 ms
     # bounded: the impact is physics, no more than the link's kinetic energy at impact and the
     # push of the spring and gravity put into K_e; after it the contact torque stays below the
-    # level at which a static push is detected, threshold·ρ_max (the reaction backs off there)
+    # level at which a static push is detected, 2·threshold (the reaction backs off there)
     assert m["peak_contact_torque_nm"] <= impact_bound_nm(res, stiffness)
     co = cfg.collision
-    assert sustained_contact_nm(res.contact_torque_nm) < co.threshold_nm * co.max_load_ratio
+    assert sustained_contact_nm(res.contact_torque_nm) < 2.0 * co.threshold_nm
     # stable: the link never goes far into the wall, and at the end it is nearly at rest
     q_max = max(r.q_rad for r in res.records)
     assert math.degrees(q_max) < WALL_DEG + 20.0
@@ -130,22 +130,22 @@ def test_wall_over_can_equals_sim_and_logs_the_collision(
 def test_reaction_stop_latches_a_collision_fault() -> None:
     res = simulate(wall_config("l1rrc", 5000.0, duration_s=1.0, **{"collision.reaction": "stop"}))
     f = res.metrics()["faults"]
-    assert f and f[0]["reason"] == "collision" and "σ̂22" in f[0]["detail"]
+    assert f and f[0]["reason"] == "collision" and "payload estimate" in f[0]["detail"]
     k = f[0]["cycle"]
     assert k - first_contact(res.contact_torque_nm) <= 10
     assert all(r.safe.current_permille == 0.0 for r in res.records[k:])
 
 
-def test_rrc_detects_with_the_momentum_residual() -> None:
-    ev = collision_events(wall_run("rrc", 1000.0).records)
-    assert "momentum residual" in ev[0]["event"]
-    ev = collision_events(wall_run("l1rrc", 1000.0).records)
-    assert "σ̂22" in ev[0]["event"] and "adaptive law off" in ev[0]["event"]
+@pytest.mark.parametrize("kind", ["rrc", "l1rrc"])
+def test_every_controller_has_the_one_detector_and_is_frozen(kind: str) -> None:
+    ev = collision_events(wall_run(kind, 1000.0).records)
+    assert "payload estimate 1.5" in ev[0]["event"] and "controller frozen" in ev[0]["event"]
 
 
 def test_a_static_push_is_detected_before_it_is_large() -> None:
-    """q_d just beyond a stiff wall: the L1 integral would press ever harder; the monitor
-    catches the static push at about threshold / (1 − (1 − 1/ρ_max)) = 22.5 N·m."""
+    """q_d just beyond a stiff wall: the L1 integral would press ever harder, slowly (its
+    mean delay 1/K_a = 0.1 s), yet faster than the payload estimate learns (threshold/τ_ρ =
+    3 N·m/s): the monitor catches the push before it reaches twice the threshold."""
     res = simulate(config(**{
         "plant.wall.position_deg": 45.0, "plant.wall.stiffness_nm_per_rad": 5000.0,
         "scenario.target_deg": 46.0, "scenario.duration_s": 3.0,
@@ -153,10 +153,10 @@ def test_a_static_push_is_detected_before_it_is_large() -> None:
     ev = collision_events(res.records)
     assert ev, "the push was never detected"
     k = ev[0]["cycle"]
-    # a contact is τ̂ more than the threshold outside the load band: never below the
-    # threshold, and a static push (S = τ̂) at the latest at threshold·ρ_max
+    # a contact is τ̂ more than the threshold beyond the payload band: never below the
+    # threshold; a slow push, with the lag negligible, by 2·threshold (README, "Collision")
     co = res.config.collision
-    static_nm = co.threshold_nm * co.max_load_ratio
+    static_nm = 2.0 * co.threshold_nm
     assert co.threshold_nm < res.contact_torque_nm[k] <= static_nm
     assert sustained_contact_nm(res.contact_torque_nm, after_s=0.5) <= static_nm
     assert res.metrics()["faults"] == []
@@ -176,7 +176,7 @@ def test_a_static_push_is_detected_before_it_is_large() -> None:
 def test_free_motion_is_never_a_collision(
     kind: str, load_kg: float, scenario: dict[str, object]
 ) -> None:
-    """±50 % load mismatch, hard steps and fast sines: no contact is ever declared."""
+    """Load mismatch, hard steps and fast sines: no contact is ever declared."""
     res = simulate(config(**{
         "controller.kind": kind, "plant.load_kg": load_kg, "scenario.duration_s": 1.5,
         **scenario,
