@@ -28,6 +28,10 @@ Both sides pass through the same low-pass K_o/(s + K_o); J_a·q̈ is taken from 
 - Rate test: ρ̂ moves with time constant τ_ρ, so a link torque that grows faster than
   threshold/τ_ρ is not absorbed as payload: it is a contact. A payload is constant and
   follows φ (sin q) as the link moves; a contact appears in a few ms at one position.
+- Direction test: a contact opposes motion (the link moved into it while τ̂ rose); a link
+  that yields to the new torque (moves along it by more than ``yield_rad`` since τ̂ left
+  the band) took on a load, as when a weight is hung on it: the payload estimate forgets
+  what it learnt and learns the new load (w back to W0, so the band covers it meanwhile).
 
 Reaction ``comply`` (default): the controller is frozen; the reference is clamped,
 one-sided, at the contact point and moved away from it at ``retreat_speed`` (at most
@@ -77,6 +81,7 @@ class CollisionParams:
     residual_gain_rad_s: float = 100.0  # K_o
     payload_time_constant_s: float = 2.0  # τ_ρ
     prior_weight_nm2: float = 1.0  # ε, (N·m)²
+    yield_rad: float = 1e-4  # the link yielding this far to a new torque makes it a load
     contact_current_permille: float = 300.0
     retreat_speed_rad_s: float = math.radians(20.0)
     max_retreat_rad: float = math.radians(15.0)
@@ -121,6 +126,11 @@ class PayloadResidual:
         self.ratio = 1.0  # ρ̂
         self.torque_nm = 0.0  # τ̂
         self.band_nm = 0.0  # w·|φ_f|
+
+    def relearn(self) -> None:
+        """Forget the payload learnt so far (a load change): ρ̂ from the prior again."""
+        self._n = self._d = 0.0
+        self.ratio = 1.0
 
     def update(self, q: float, theta: float, dq: float, dt_s: float, learn: bool) -> None:
         """Advance by ``dt_s`` (the actual sample interval, s)."""
@@ -167,6 +177,7 @@ class CollisionMonitor:
         self._dir = 0.0  # +1: the contact resists motion towards +q
         self._calm_s = 0.0
         self._over = 0  # samples in a row with the excess above the threshold
+        self._q_onset: float | None = None  # q when τ̂ last lay within half the threshold
         self._q_d_raw = 0.0
 
     @property
@@ -228,7 +239,11 @@ class CollisionMonitor:
     def _advance(self, q: float, tau: float, excess: float, dt: float) -> str | None:
         p = self.p
         self._over = self._over + 1 if excess > p.threshold_nm else 0
+        if excess <= 0.5 * p.threshold_nm or self._q_onset is None:
+            self._q_onset = q
         if self.state is not ContactState.CONTACT and self._over >= p.confirm_cycles:
+            if (q - self._q_onset) * math.copysign(1.0, tau) < -p.yield_rad:
+                return self._load_change(q, tau)
             return self._contact(q, tau)
         if self.state is ContactState.CONTACT:
             assert self._q_eff is not None
@@ -258,6 +273,16 @@ class CollisionMonitor:
                 return "collision reaction over: following the reference"
             self._q_eff += step if gap > 0.0 else -step
         return None
+
+    def _load_change(self, q: float, tau: float) -> str:
+        """The link yielded to the new torque: a load, not a contact; relearn it."""
+        self._over = 0
+        self._q_onset = q
+        self._est.relearn()
+        return (
+            f"load change at q = {math.degrees(q):.1f}°: link torque {tau:+.1f} N·m, "
+            f"the link yields to it: no contact; learning the payload again"
+        )
 
     def _contact(self, q: float, tau: float) -> str:
         p = self.p
