@@ -62,6 +62,9 @@ def make_state(k: int) -> Any:
         torque_cmd_nm=11.28 + k % 7,
         phase="scenario",
         reference_clamped=False,
+        collision_state="free",
+        contact_torque_estimate_nm=0.25,
+        payload_kg_estimate=1.5,
     )
 
 
