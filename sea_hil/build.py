@@ -147,8 +147,6 @@ def make_collision_monitor(cfg: Config, realtime: bool = False) -> CollisionMoni
             residual_gain_rad_s=c.residual_gain_rad_s,
             payload_time_constant_s=c.payload_time_constant_s,
             prior_weight_nm2=c.prior_weight_nm2,
-            # yielding: 8 link-encoder increments, well above its quantisation (±1)
-            yield_rad=8 * 2 * math.pi / cfg.encoders.link_increments_per_rev,
             contact_current_permille=c.contact_current_permille,
             retreat_speed_rad_s=math.radians(c.retreat_speed_dps),
             release_time_s=c.release_time_s,

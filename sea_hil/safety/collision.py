@@ -32,6 +32,7 @@ Both sides pass through the same low-pass K_o/(s + K_o); J_a·q̈ is taken from 
   that yields to the new torque (moves along it by more than ``yield_rad`` since τ̂ left
   the band) took on a load, as when a weight is hung on it: the payload estimate forgets
   what it learnt and learns the new load (w back to W0, so the band covers it meanwhile).
+  Not while recovering from a contact: what the link does then is the reaction's doing.
 
 Reaction ``comply`` (default): the controller is frozen; the reference is clamped,
 one-sided, at the contact point and moved away from it at ``retreat_speed`` (at most
@@ -81,7 +82,10 @@ class CollisionParams:
     residual_gain_rad_s: float = 100.0  # K_o
     payload_time_constant_s: float = 2.0  # τ_ρ
     prior_weight_nm2: float = 1.0  # ε, (N·m)²
-    yield_rad: float = 1e-4  # the link yielding this far to a new torque makes it a load
+    # the link yielding this far (1 mrad, 83 link increments) to a new torque makes it a load:
+    # a link pressed on a stiff wall moves back by ≤ 0.6 mrad, one whose load changes by
+    # ≥ 1 kg sags ≥ 1.7 mrad before the change is confirmed
+    yield_rad: float = 1e-3
     contact_current_permille: float = 300.0
     retreat_speed_rad_s: float = math.radians(20.0)
     max_retreat_rad: float = math.radians(15.0)
@@ -178,6 +182,7 @@ class CollisionMonitor:
         self._calm_s = 0.0
         self._over = 0  # samples in a row with the excess above the threshold
         self._q_onset: float | None = None  # q when τ̂ last lay within half the threshold
+        self.yield_rad = 0.0  # how far the link moved along τ̂ since then (< 0: into it)
         self._q_d_raw = 0.0
 
     @property
@@ -241,9 +246,10 @@ class CollisionMonitor:
         self._over = self._over + 1 if excess > p.threshold_nm else 0
         if excess <= 0.5 * p.threshold_nm or self._q_onset is None:
             self._q_onset = q
+        self.yield_rad = (self._q_onset - q) * math.copysign(1.0, tau)  # > 0: along τ̂
         if self.state is not ContactState.CONTACT and self._over >= p.confirm_cycles:
-            if (q - self._q_onset) * math.copysign(1.0, tau) < -p.yield_rad:
-                return self._load_change(q, tau)
+            if self.yield_rad > p.yield_rad and self.state is ContactState.FREE:
+                return self._load_change(q, tau)  # (after a contact: always a contact)
             return self._contact(q, tau)
         if self.state is ContactState.CONTACT:
             assert self._q_eff is not None
