@@ -188,3 +188,15 @@ def test_the_contact_state_freezes_and_resumes_the_controller() -> None:
     k = contact.index(True)
     assert all(r.u2 == 0.0 for r in res.records[k + 1: k + 100])
     assert res.records[-1].u2 != 0.0  # resumed
+
+
+@pytest.mark.parametrize("kind", ["rrc", "l1rrc"])
+def test_a_load_hung_on_the_resting_link_is_a_load_change(kind: str) -> None:
+    """``load=3.0@0.7``: the link yields to the new torque (it sags), so no contact; the
+    payload estimate learns the new load."""
+    res = simulate(config(**{
+        "controller.kind": kind, "scenario.duration_s": 3.0, "faults.spec": "load=3.0@0.7",
+    }))  # fmt: skip
+    events = collision_events(res.records)
+    assert [e["state"] for e in events] == ["free"] and "load change" in events[0]["event"]
+    assert res.records[-1].payload_kg_estimate == pytest.approx(3.0, rel=0.05)
