@@ -18,6 +18,13 @@ from sea_hil.signals import Estimates, Observation
 from sea_hil.trajectory import Reference
 
 HEALTHY = Health()
+#: An interval within this of the period counts as the period (``dt_s`` None), ns. Real-time
+#: intervals are never exactly T (every cycle would take the L1 law's second-order path, ~5 µs
+#: slower); treating |dt − T| ≤ 1 µs as T neglects a relative error of |dt − T|/T ≤ 1·10⁻³ in
+#: what integrates over a cycle: the L1 propagation rows move by 1.0·10⁻³ of their largest
+#: entry at δ = ±1 µs (against 1.1·10⁻⁹ for the second-order rows, ``linear_error``), the
+#: DOb pole, slew and i²t by δ/T; far below the encoder noise these laws already see.
+NOMINAL_INTERVAL_TOLERANCE_NS = 1_000
 TRIP_PREFIX = "safety fault: "
 
 
@@ -131,6 +138,12 @@ class CycleRecord:
         return math.nan if c is None else c.torque_nm
 
     @property
+    def payload_kg_estimate(self) -> float:
+        """The collision monitor's payload estimate m̂, kg (NaN: none)."""
+        c = self.safe.status.collision
+        return math.nan if c is None else c.payload_kg
+
+    @property
     def safety_status(self) -> str:
         return "OK" if self.safe.status.ok else "FAULT"
 
@@ -169,11 +182,13 @@ class ControlCycle:
         self.phase = Phase.SCENARIO
         self.motion: FirstMotion | None = None
         self.scenario_t0_ns = 0  # sample time of the scenario's t = 0, ns since the run's start
+        self._prev_t_ns: int | None = None  # the previous cycle's sample time
 
     def reset(self) -> None:
         self.controller.reset()
         self.guard.reset()
         self._last_torque = 0.0
+        self._prev_t_ns = None
         self.phase, self.motion, self.scenario_t0_ns = Phase.SCENARIO, None, 0
 
     def begin(self, motion: FirstMotion, q_rad: float, theta_rad: float) -> None:
@@ -195,6 +210,26 @@ class ControlCycle:
             self.controller.reset(at=(q_rad, theta_rad))
         return self.reference((t_ns - self.scenario_t0_ns) * 1e-9)
 
+    def _interval_s(self, t_ns: int) -> float | None:
+        """The time since the previous cycle's sample, s, for what integrates over a cycle
+        (None: the period within ``NOMINAL_INTERVAL_TOLERANCE_NS``, or the first cycle; the
+        laws then use their T_s)."""
+        prev, self._prev_t_ns = self._prev_t_ns, t_ns
+        if prev is None or abs(t_ns - prev - self.period_ns) <= NOMINAL_INTERVAL_TOLERANCE_NS:
+            return None
+        return max(t_ns - prev, 1) * 1e-9
+
+    def _freeze_on_contact(self, safe: SafeCommand) -> None:
+        """The collision reaction freezes the controller from the next sample on while in
+        contact, and resumes it when the contact is over."""
+        mon = self.guard.collision
+        if mon is None or safe.status.collision is None:
+            return
+        if mon.freeze and not self.controller.frozen:
+            self.controller.freeze()
+        elif not mon.freeze and self.controller.frozen:
+            self.controller.resume()
+
     def step(
         self,
         k: int,
@@ -210,6 +245,7 @@ class ControlCycle:
         """
         if t_ns is None:
             t_ns = k * self.period_ns  # lockstep and sim: exact sample times
+        dt_s = self._interval_s(t_ns)
         if health.fresh:
             self._held = (q_rad, theta_rad)
         else:
@@ -221,10 +257,11 @@ class ControlCycle:
         obs = Observation(
             t_ns, q_rad, theta_rad, q_d, current_permille, self._last_torque, health.fresh
         )
-        cmd = self.controller.step(obs)
+        cmd = self.controller.step(obs, dt_s)
         estimates = self.controller.estimates()
-        safe = self.guard.apply(cmd, obs, health, estimates)
+        safe = self.guard.apply(cmd, obs, health, estimates, dt_s)
         self._last_torque = safe.torque_nm
+        self._freeze_on_contact(safe)
         return CycleRecord(
             k,
             t_ns,

@@ -10,9 +10,14 @@ from __future__ import annotations
 import math
 from abc import ABC, abstractmethod
 from collections import deque
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
-from sea_hil.control.estimators import BackwardDifference, DisturbanceObserver
+from sea_hil.control.estimators import (
+    DisturbanceObserver,
+    EstimatorSpec,
+    SpeedEstimator,
+    make_estimator,
+)
 from sea_hil.signals import Estimates, Observation, TorqueRequest
 
 NAN = math.nan
@@ -38,7 +43,7 @@ class Timing:
 
     period_s: float = 0.001  # T_s, s
     dob_bandwidth_rad_s: float = 500.0  # g_ob
-    velocity_cutoff_rad_s: float = 0.0  # 0: plain backward difference
+    estimator: EstimatorSpec = field(default_factory=EstimatorSpec)  # speeds (estimators.py)
     actuation_delay_cycles: int = 1  # a command computed at k acts over [k+1, k+2)
 
 
@@ -50,17 +55,26 @@ class Controller(ABC):
     def __init__(self, plant: NominalPlant, timing: Timing) -> None:
         self.plant = plant
         self.timing = timing
-        self._dq = BackwardDifference(timing.period_s, timing.velocity_cutoff_rad_s)
-        self._dtheta = BackwardDifference(timing.period_s, timing.velocity_cutoff_rad_s)
+        self.speeds: SpeedEstimator = make_estimator(
+            timing.estimator,
+            timing.period_s,
+            plant.motor_inertia_kg_m2,
+            plant.link_inertia_kg_m2,
+            plant.spring_nm_per_rad,
+            plant.gravity_torque_nm,
+        )
         self._dob = DisturbanceObserver(
             plant.motor_inertia_kg_m2, timing.dob_bandwidth_rad_s, timing.period_s
         )
         self._period_ns = round(timing.period_s * 1e9)
         self._prev_t_ns: int | None = None
+        self.step_dt_s: float | None = None  # this step's interval (``step``), for the laws
         self._torque_history: deque[float] = deque(
             [0.0] * timing.actuation_delay_cycles, maxlen=timing.actuation_delay_cycles or None
         )
         self._last = Estimates(0.0, 0.0, 0.0, NAN, (NAN, NAN, NAN), (NAN, NAN, NAN, NAN), 0.0, 0.0)
+        self.frozen = False  # ``freeze``: the non-adaptive part drives, the law's state kept
+        self._resume_pending = False
 
     def reset(self, at: tuple[float, float] | None = None) -> None:
         """Forget all history, as at power-up (``at`` None).
@@ -70,27 +84,33 @@ class Controller(ABC):
         holds the motor at rest; also taken as the torque that acted until now, which a brake
         or the last commands supplied), the law's own state at its equilibrium.
         """
-        q, theta = at if at is not None else (None, None)
-        self._dq.reset(q)
-        self._dtheta.reset(theta)
+        self.speeds.reset(at)
         spring_nm = 0.0 if at is None else self.plant.spring_nm_per_rad * (at[1] - at[0])
         self._dob.reset(spring_nm)
         self._prev_t_ns = None
         n = self.timing.actuation_delay_cycles
         self._torque_history = deque([spring_nm] * n, maxlen=n or None)
         self._reset_law(at)
+        self.frozen = self._resume_pending = False
 
-    def step(self, obs: Observation) -> TorqueRequest:
-        """One control period: observation at sample k → motor torque command (N·m)."""
-        if obs.fresh or self._prev_t_ns is None:
-            dt_s = None
-            if self._prev_t_ns is not None and obs.t_ns - self._prev_t_ns != self._period_ns:
-                dt_s = max(obs.t_ns - self._prev_t_ns, 1) * 1e-9  # a late or early sample
-            self._prev_t_ns = obs.t_ns
-            dq = self._dq.update(obs.q_rad, dt_s)
-            dtheta = self._dtheta.update(obs.theta_rad, dt_s)
-        else:  # no new sample: keep the speed estimates, and the time of the last sample
-            dq, dtheta = self._last.dq_rad_s, self._last.dtheta_rad_s
+    def freeze(self) -> None:
+        """Hold the law's own (adaptive) state; until ``resume`` the non-adaptive part
+        (``_frozen_acceleration``) drives the motor. The speed estimates and DOb run on."""
+        self.frozen, self._resume_pending = True, False
+
+    def resume(self) -> None:
+        """Back to the full law at the next sample, re-initialised there (no jump, no windup)."""
+        if self.frozen:
+            self.frozen, self._resume_pending = False, True
+
+    def step(self, obs: Observation, dt_s: float | None = None) -> TorqueRequest:
+        """One control period: observation at sample k → motor torque command (N·m).
+
+        ``dt_s``: the time since the previous step when it is not the period (jittered or
+        stalled samples, s; ``ControlCycle`` computes it once per cycle); None: T_s. The
+        speed estimator integrates over the time since the last fresh sample (``obs.t_ns``).
+        """
+        self.step_dt_s = dt_s
         # The speed sample covers [k−1, k]; the torque that acted then was sent
         # actuation_delay_cycles before the last one.
         if self._torque_history.maxlen:
@@ -98,8 +118,22 @@ class Controller(ABC):
             self._torque_history.append(obs.last_torque_nm)
         else:
             acted = obs.last_torque_nm
-        tau_dob = self._dob.update(acted, dtheta)
-        u, u1, u2 = self._acceleration(obs, dq, dtheta)
+        if obs.fresh or self._prev_t_ns is None:
+            dt_s = None
+            if self._prev_t_ns is not None and obs.t_ns - self._prev_t_ns != self._period_ns:
+                dt_s = max(obs.t_ns - self._prev_t_ns, 1) * 1e-9  # a late or early sample
+            self._prev_t_ns = obs.t_ns
+            dq, dtheta = self.speeds.update(obs.q_rad, obs.theta_rad, acted, dt_s)
+        else:  # no new sample: keep the speed estimates, and the time of the last sample
+            dq, dtheta = self._last.dq_rad_s, self._last.dtheta_rad_s
+        tau_dob = self._dob.update(acted, dtheta, dt_s)
+        if self._resume_pending:
+            self._resume_pending = False
+            self._resume_law(obs)
+        if self.frozen:
+            u, u1, u2 = self._frozen_acceleration(obs, dq, dtheta)
+        else:
+            u, u1, u2 = self._acceleration(obs, dq, dtheta)
         self._last = self._estimates(dq, dtheta, tau_dob, u1, u2)
         return TorqueRequest(self.plant.motor_inertia_kg_m2 * u + tau_dob)
 
@@ -112,6 +146,15 @@ class Controller(ABC):
         self, obs: Observation, dq: float, dtheta: float
     ) -> tuple[float, float, float]:
         """Motor acceleration (u, u1, u2) in rad/s² for this sample."""
+
+    def _frozen_acceleration(
+        self, obs: Observation, dq: float, dtheta: float
+    ) -> tuple[float, float, float]:
+        """The non-adaptive part while frozen (a memoryless law: the law itself)."""
+        return self._acceleration(obs, dq, dtheta)
+
+    def _resume_law(self, obs: Observation) -> None:  # noqa: B027 (optional hook)
+        """Re-initialise the law's own state on resuming (a memoryless law: nothing)."""
 
     @abstractmethod
     def _reset_law(self, at: tuple[float, float] | None) -> None:

@@ -175,7 +175,7 @@ def test_reversed_link_encoder_with_the_direction_bit_still_equals_sim(
     res = pair.node.execute()
     assert res.exit_reason == "completed"
     assert pair.emu.encoder.mounted_inverted and not pair.emu.encoder.inverted
-    assert repr(res.records) == repr(simulate(cfg).records)
+    assert res.tally.digest is not None and res.tally.digest == simulate(cfg).digest
     assert pair.emu.drive.store.get_int(0x1006) == 1000  # the control period, µs
     assert pair.emu.drive.store.get_int(0x60C2, 1) == 1
     assert pair.emu.drive.store.get_int(0x60C2, 2) == -3
